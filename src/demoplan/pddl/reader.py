@@ -1,0 +1,264 @@
+"""Reading PDDL domains and problems (the STRIPS fragment with typing, negative preconditions and
+equality) with the `pddl` package, into the project's values.
+
+Syntax errors become `InputError("file", line, "expected ...")`; constructs outside the
+fragment are refused by name, on the line they appear.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any, TypeVar
+
+from demoplan.errors import DemoplanError, InputError
+from demoplan.world.model import (
+    EQUALITY,
+    ROOT_TYPE,
+    Atom,
+    Literal,
+    Param,
+    Predicate,
+    TypeDef,
+    Vocabulary,
+)
+from demoplan.world.task import Domain, Operator, Problem
+
+T = TypeVar("T")
+
+
+def read_domain(path: str | Path, language: Vocabulary | None = None) -> Domain:
+    """Read a domain file. `language` supplies sentence templates and type phrases for
+    predicates and types of the same name and signature (e.g. the work cell's)."""
+    import pddl
+
+    path = Path(path)
+    text = _read_text(path)
+    parsed = _parse(lambda: pddl.parse_domain(path), path, text)
+    return _convert(lambda: _domain(parsed, language), path, text)
+
+
+def read_problem(path: str | Path, domain: Domain) -> Problem:
+    import pddl
+
+    path = Path(path)
+    text = _read_text(path)
+    parsed = _parse(lambda: pddl.parse_problem(path), path, text)
+    problem = _convert(lambda: _problem(parsed), path, text)
+    if problem.domain.lower() != domain.name.lower():
+        line = _line_of(text, problem.domain)
+        raise InputError(
+            path, line, f"problem is for domain '{problem.domain}', not '{domain.name}'"
+        )
+    return problem
+
+
+def read_domain_text(text: str, name: str = "<domain>") -> Domain:
+    """Parse domain text (writes nothing to disk): used by round-trip checks."""
+    from pddl.parser.domain import DomainParser
+
+    parsed = _parse(lambda: DomainParser()(text), Path(name), text)
+    return _convert(lambda: _domain(parsed, None), Path(name), text)
+
+
+def read_problem_text(text: str, name: str = "<problem>") -> Problem:
+    from pddl.parser.problem import ProblemParser
+
+    parsed = _parse(lambda: ProblemParser()(text), Path(name), text)
+    return _convert(lambda: _problem(parsed), Path(name), text)
+
+
+class _Unsupported(Exception):
+    def __init__(self, what: str, near: str) -> None:
+        super().__init__(what)
+        self.what = what
+        self.near = near
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(path, None, "no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(path, None, f"cannot read it: {exc}") from None
+
+
+def _parse(parse: Callable[[], T], path: Path, text: str) -> T:
+    import lark
+
+    try:
+        return parse()
+    except lark.exceptions.UnexpectedInput as exc:
+        raise InputError(path, exc.line if exc.line > 0 else None, _expected(exc, text)) from None
+    except lark.exceptions.VisitError as exc:
+        inner = exc.orig_exc
+        raise InputError(path, _line_of(text, str(inner)), _clean(str(inner))) from None
+    except (ValueError, TypeError, AssertionError, KeyError) as exc:
+        raise InputError(path, _line_of(text, str(exc)), _clean(str(exc))) from None
+
+
+def _convert(convert: Callable[[], T], path: Path, text: str) -> T:
+    try:
+        return convert()
+    except _Unsupported as exc:
+        raise InputError(path, _line_of(text, exc.near), exc.what) from None
+    except DemoplanError as exc:
+        raise InputError(path, _line_of(text, str(exc)), str(exc)) from None
+
+
+def _expected(exc: Any, text: str) -> str:
+    expected = sorted(getattr(exc, "expected", None) or getattr(exc, "allowed", None) or [])
+    names = [_token_name(e) for e in expected][:8]
+    token = getattr(exc, "token", None)
+    if token is not None and getattr(token, "type", "") == "$END":
+        found = "the end of the file"
+    elif token is not None:
+        found = f"'{token}'"
+    else:
+        char = getattr(exc, "char", "")
+        found = f"'{char}'" if char else "this"
+    listing = f"; expected {' or '.join(names)}" if names else ""
+    return f"unexpected {found} at column {exc.column}{listing}"
+
+
+_TOKEN_NAMES = {"LPAR": "'('", "RPAR": "')'", "NAME": "a name", "VARIABLE": "a ?variable"}
+
+
+def _token_name(name: str) -> str:
+    if name in _TOKEN_NAMES:
+        return _TOKEN_NAMES[name]
+    return name.lower().replace("_", "-")
+
+
+def _clean(message: str) -> str:
+    return re.sub(r"\s+", " ", message).strip() or "malformed PDDL"
+
+
+def _line_of(text: str, message: str) -> int | None:
+    """The first line mentioning a quoted or parenthesised name from the message."""
+    for name in re.findall(r"'([^']+)'|\b(\w[\w\-]*)\b", message):
+        word = name[0] or name[1]
+        if len(word) < 2 or word.lower() in {"the", "is", "not", "of", "a", "an", "and"}:
+            continue
+        for number, line in enumerate(text.splitlines(), 1):
+            if re.search(rf"(?<![\w\-?]){re.escape(word)}(?![\w\-])", line, re.IGNORECASE):
+                return number
+    return None
+
+
+def _tag(type_tags: Iterable[str]) -> str:
+    tags = sorted(type_tags)
+    if len(tags) > 1:
+        raise _Unsupported(f"'either' types are not supported ({' '.join(tags)})", tags[0])
+    return tags[0] if tags else ROOT_TYPE
+
+
+def _domain(parsed: Any, language: Vocabulary | None) -> Domain:
+    allowed = {"strips", "typing", "negative-preconditions", "equality"}
+    reqs = {str(r).lstrip(":") for r in parsed.requirements}
+    extra = sorted(reqs - allowed)
+    if extra:
+        raise _Unsupported(
+            f"requirement :{extra[0]} is not supported; demoplan handles "
+            f"{' '.join(':' + r for r in sorted(allowed))}",
+            extra[0],
+        )
+    if parsed.derived_predicates or parsed.functions:
+        raise _Unsupported("derived predicates and functions are not supported", "derived")
+    types = []
+    for name, parent in parsed.types.items():
+        if str(name) == ROOT_TYPE:
+            continue
+        known = language.types.get(str(name)) if language else None
+        parent_name = str(parent) if parent else ROOT_TYPE
+        types.append(
+            TypeDef(str(name), parent_name, known.phrase, known.lifted)
+            if known
+            else TypeDef(str(name), parent_name)
+        )
+    predicates = []
+    for p in parsed.predicates:
+        params = tuple(Param(str(t.name), _tag(t.type_tags)) for t in p.terms)
+        known_p = language.predicates.get(str(p.name)) if language else None
+        if known_p and [x.type for x in known_p.params] == [x.type for x in params]:
+            predicates.append(Predicate(str(p.name), known_p.params, known_p.template))
+        else:
+            predicates.append(Predicate(str(p.name), params))
+    vocab = Vocabulary.of(types, predicates)
+    constants = {str(c.name): _tag(c.type_tags) for c in parsed.constants}
+    operators = tuple(_action(a) for a in parsed.actions)
+    order = {name: i for i, name in enumerate(_action_order(parsed))}
+    operators = tuple(sorted(operators, key=lambda o: order.get(o.name, 0)))
+    return Domain(str(parsed.name), vocab, operators, constants, frozenset(reqs))
+
+
+def _action_order(parsed: Any) -> list[str]:
+    return [str(a.name) for a in parsed.actions]
+
+
+def _action(action: Any) -> Operator:
+    params = tuple(Param(str(v.name), _tag(v.type_tags)) for v in action.parameters)
+    name = str(action.name)
+    pre = _conjuncts(action.precondition, name, "precondition")
+    effects = _conjuncts(action.effect, name, "effect")
+    for lit in effects:
+        if lit.is_equality:
+            raise _Unsupported(f"action '{name}' has an equality in its effect", name)
+    return Operator(
+        name,
+        params,
+        frozenset(pre),
+        frozenset(lit.atom for lit in effects if lit.positive),
+        frozenset(lit.atom for lit in effects if not lit.positive),
+    )
+
+
+def _conjuncts(formula: Any, action: str, part: str) -> list[Literal]:
+    from pddl.logic.base import And, Not
+    from pddl.logic.predicates import EqualTo, Predicate
+
+    if formula is None:
+        return []
+    items = list(formula.operands) if isinstance(formula, And) else [formula]
+    literals = []
+    for item in items:
+        positive = True
+        if isinstance(item, Not):
+            positive, item = False, item.argument
+        if isinstance(item, Predicate):
+            literals.append(
+                Literal(Atom(str(item.name), tuple(_term(t) for t in item.terms)), positive)
+            )
+        elif isinstance(item, EqualTo):
+            atom = Atom(EQUALITY, (_term(item.left), _term(item.right)))
+            literals.append(Literal(atom, positive))
+        else:
+            kind = type(item).__name__
+            raise _Unsupported(
+                f"the {part} of action '{action}' uses {kind}; only a conjunction of "
+                "literals is supported",
+                action,
+            )
+    return literals
+
+
+def _term(term: Any) -> str:
+    from pddl.logic.terms import Variable
+
+    return f"?{term.name}" if isinstance(term, Variable) else str(term.name)
+
+
+def _problem(parsed: Any) -> Problem:
+    from pddl.logic.predicates import Predicate
+
+    objects = {str(o.name): _tag(o.type_tags) for o in parsed.objects}
+    init = []
+    for fact in parsed.init:
+        if not isinstance(fact, Predicate):
+            raise _Unsupported("the initial state may only list atoms", "init")
+        init.append(Atom(str(fact.name), tuple(_term(t) for t in fact.terms)))
+    goal = _conjuncts(parsed.goal, "goal", "goal")
+    domain_name = str(parsed.domain_name) if parsed.domain_name else ""
+    return Problem(str(parsed.name), domain_name, objects, frozenset(init), tuple(goal))

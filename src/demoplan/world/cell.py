@@ -1,0 +1,34 @@
+"""The default vocabulary of the block-and-zone work cell.
+
+Blocks are named like `red_block` (read "the red block"): a block called `red` would share its
+name with the colour predicate, which PDDL allows but some planners refuse.
+"""
+
+from __future__ import annotations
+
+from demoplan.world.model import Param, Predicate, TypeDef, Vocabulary
+
+#: Colours the work cell knows; each is a one-place predicate on blocks.
+COLOURS = ("red", "blue", "green", "yellow", "orange", "purple")
+
+BLOCK = TypeDef("block", phrase="the {name}", lifted="the block")
+ZONE = TypeDef("zone", phrase="zone {name}", lifted="zone {name}")
+
+
+def colour_predicate(colour: str) -> Predicate:
+    return Predicate(colour, (Param("b", "block"),), "{b} is " + colour)
+
+
+def cell_vocabulary(colours: tuple[str, ...] = COLOURS) -> Vocabulary:
+    """Blocks on zones, stacked blocks, empty zones, a held block and block colours."""
+    return Vocabulary.of(
+        [BLOCK, ZONE],
+        [
+            Predicate("at", (Param("b", "block"), Param("z", "zone")), "{b} is on {z}"),
+            Predicate("empty", (Param("z", "zone"),), "{z} is empty"),
+            Predicate("on", (Param("x", "block"), Param("y", "block")), "{x} is on {y}"),
+            Predicate("clear", (Param("b", "block"),), "{b} is clear"),
+            Predicate("held", (Param("b", "block"),), "{b} is held by the gripper"),
+            *(colour_predicate(c) for c in colours),
+        ],
+    )

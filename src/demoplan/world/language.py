@@ -1,0 +1,66 @@
+"""Atoms and literals as sentences a person without a planning background can read."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+
+from demoplan.world.model import EQUALITY, ROOT_TYPE, Atom, Literal, Vocabulary, is_variable
+
+
+def phrase(term: str, types: Mapping[str, str], vocabulary: Vocabulary) -> str:
+    """ "the red block" for an object, "the block" / "zone ?to" for a variable.
+
+    A variable reads as its type's lifted phrase; when several variables share that type the
+    phrase keeps the variable's name so the sentences stay unambiguous.
+    """
+    type_name = types.get(term, ROOT_TYPE)
+    typedef = vocabulary.types.get(type_name)
+    if is_variable(term):
+        template = typedef.lifted if typedef else "{name}"
+        siblings = [t for t, ty in types.items() if is_variable(t) and ty == type_name]
+        if len(siblings) > 1 and "{name}" not in template:
+            template = f"{template} {{name}}"
+        return template.format(name=term)
+    template = typedef.phrase if typedef else "{name}"
+    return template.format(name=term.replace("_", " "))
+
+
+def sentence(atom: Atom, types: Mapping[str, str], vocabulary: Vocabulary) -> str:
+    if atom.predicate == EQUALITY:
+        left, right = (phrase(a, types, vocabulary) for a in atom.args)
+        return f"{left} is the same as {right}"
+    predicate = vocabulary.predicates.get(atom.predicate)
+    if predicate is None:
+        return str(atom)
+    words = {
+        p.name: phrase(arg, types, vocabulary)
+        for p, arg in zip(predicate.params, atom.args, strict=True)
+    }
+    return _capitalise_nothing(predicate.template.format(**words))
+
+
+def literal_sentence(lit: Literal, types: Mapping[str, str], vocabulary: Vocabulary) -> str:
+    text = sentence(lit.atom, types, vocabulary)
+    return text if lit.positive else negate(text)
+
+
+def negate(text: str) -> str:
+    """ "the block is on zone A" → "the block is not on zone A"."""
+    for verb in (" is ", " are ", " has ", " can "):
+        if verb in text:
+            return text.replace(verb, f"{verb}not ", 1)
+    return f"it is not the case that {text}"
+
+
+def quote_list(items: list[str]) -> str:
+    quoted = [f"'{i}'" for i in items]
+    if len(quoted) <= 1:
+        return "".join(quoted)
+    return ", ".join(quoted[:-1]) + " and " + quoted[-1]
+
+
+def _capitalise_nothing(text: str) -> str:
+    # Sentences are embedded in others ("moveObject needs '...'"), so they keep lower case and
+    # collapse the double spaces an empty template slot can leave.
+    return re.sub(r"\s+", " ", text).strip()
