@@ -295,7 +295,9 @@ def learn_domain(
     demonstrations, honouring the skeleton's requirements: without `:negative-preconditions`
     only positive preconditions are learned, without `:equality` no inequalities."""
     reqs = skeleton.declared_requirements
-    operators, notes, unlearned = [], [], []
+    operators: list[Operator] = []
+    notes: list[str] = []
+    unlearned: list[str] = []
     for op in skeleton.operators:
         mine = [d for d in demos if d.action.lower() == op.name.lower()]
         if not any(d.succeeded for d in mine):

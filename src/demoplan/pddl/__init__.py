@@ -1,6 +1,12 @@
 """PDDL text in and out: domains, problems, and learning trajectories."""
 
-from demoplan.pddl.reader import read_domain, read_domain_text, read_problem, read_problem_text
+from demoplan.pddl.reader import (
+    read_domain,
+    read_domain_text,
+    read_problem,
+    read_problem_text,
+    read_task,
+)
 from demoplan.pddl.writer import domain_to_pddl, operator_to_pddl, problem_to_pddl
 
 __all__ = [
@@ -11,4 +17,5 @@ __all__ = [
     "read_domain_text",
     "read_problem",
     "read_problem_text",
+    "read_task",
 ]

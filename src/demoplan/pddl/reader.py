@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from demoplan.errors import DemoplanError, InputError
+from demoplan.errors import DemoplanError, InputError, UnknownNameError
 from demoplan.world.model import (
     EQUALITY,
     ROOT_TYPE,
@@ -23,7 +23,7 @@ from demoplan.world.model import (
     TypeDef,
     Vocabulary,
 )
-from demoplan.world.task import Domain, Operator, Problem
+from demoplan.world.task import Domain, Operator, Problem, Task
 
 T = TypeVar("T")
 
@@ -262,3 +262,18 @@ def _problem(parsed: Any) -> Problem:
     goal = _conjuncts(parsed.goal, "goal", "goal")
     domain_name = str(parsed.domain_name) if parsed.domain_name else ""
     return Problem(str(parsed.name), domain_name, objects, frozenset(init), tuple(goal))
+
+
+def read_task(
+    domain_path: str | Path, problem_path: str | Path, language: Vocabulary | None = None
+) -> Task:
+    """Read a domain and a problem and check them against each other; a problem naming
+    unknown objects or predicates is reported on its line, with the known names."""
+    domain = read_domain(domain_path, language)
+    problem = read_problem(problem_path, domain)
+    try:
+        return Task(domain, problem)
+    except DemoplanError as exc:
+        text = _read_text(Path(problem_path))
+        near = exc.name if isinstance(exc, UnknownNameError) else str(exc)
+        raise InputError(problem_path, _line_of(text, f"'{near}'"), str(exc)) from None

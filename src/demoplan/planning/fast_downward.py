@@ -94,7 +94,9 @@ def translate(request: tuple[str, str, str, tuple[str, ...]]) -> str:
         raise PlanningError(f"Fast Downward could not parse the task: {exc}") from None
     except SystemExit as exc:
         if exc.code not in (0, None):
-            raise PlanningError(f"Fast Downward's translator stopped with code {exc.code}") from None
+            raise PlanningError(
+                f"Fast Downward's translator stopped with code {exc.code}"
+            ) from None
     return log.getvalue()
 
 
@@ -116,7 +118,11 @@ class FastDownward:
             raise PlanningError(f"unknown Fast Downward mode '{mode}'; known: {', '.join(MODES)}")
         self.mode = mode
         self.name = "fast-downward" if mode == "session" else f"fast-downward-{mode}"
-        self._worker = Worker(translate, "Fast Downward translator") if mode == "session" else None
+        self._worker = (
+            Worker("demoplan.planning.fast_downward:translate", "Fast Downward translator")
+            if mode == "session"
+            else None
+        )
 
     def warm_up(self) -> None:
         """Start the translator process now rather than on the first call."""

@@ -60,7 +60,7 @@ def _up_solve(
             )
         # Compile away what the engine cannot read: negative conditions first; grounding also
         # settles the (= ?x ?y) tests that some engines refuse.
-        map_backs = []
+        map_backs: list[Any] = []
         chains = [[], [CompilationKind.NEGATIVE_CONDITIONS_REMOVING]]
         chains.append([CompilationKind.GROUNDING, CompilationKind.NEGATIVE_CONDITIONS_REMOVING])
         original = task
@@ -85,9 +85,7 @@ def _up_solve(
         plan = result.plan
         for map_back in reversed(map_backs):
             plan = plan.replace_action_instances(map_back)
-        steps = [
-            (a.action.name, tuple(str(p) for p in a.actual_parameters)) for a in plan.actions
-        ]
+        steps = [(a.action.name, tuple(str(p) for p in a.actual_parameters)) for a in plan.actions]
         return "solved", steps, log
     if status in (
         PlanGenerationResultStatus.UNSOLVABLE_PROVEN,
@@ -105,7 +103,7 @@ class UPEngine:
     def __init__(self, engine: str) -> None:
         self.engine = engine
         self.name = engine
-        self._worker = Worker(up_solve, f"planner {engine}")
+        self._worker = Worker("demoplan.planning.up_engines:up_solve", f"planner {engine}")
 
     def warm_up(self) -> None:
         self._worker.start()

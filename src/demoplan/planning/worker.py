@@ -1,60 +1,82 @@
 """A long-lived helper process: imports are paid once, and a call that overruns its time is
-ended by killing the process (the only bound that works for engines that ignore timeouts)."""
+ended by killing the process (the only bound that works for engines that ignore timeouts).
+
+The helper is `python -m demoplan.planning.worker module:function`, talking length-prefixed
+pickles over its stdin/stdout. Unlike multiprocessing's spawn it never re-imports the caller's
+main module, so it works from scripts without a `__main__` guard.
+"""
 
 from __future__ import annotations
 
-import multiprocessing
-import multiprocessing.connection
+import contextlib
+import importlib
+import os
+import pickle
+import select
+import struct
+import subprocess
+import sys
 import traceback
 from collections.abc import Callable
-from typing import Any
+from typing import IO, Any
 
 from demoplan.errors import PlannerTimeout, PlanningError
 
+_HEADER = struct.Struct("!Q")
 
-def _serve(conn: multiprocessing.connection.Connection, target: Callable[[Any], Any]) -> None:
-    while True:
-        try:
-            request = conn.recv()
-        except EOFError:
-            return
-        try:
-            conn.send(("ok", target(request)))
-        except BaseException as exc:  # reported to the caller, the worker lives on
-            conn.send(("error", f"{type(exc).__name__}: {exc}", traceback.format_exc()))
+
+def _send(stream: IO[bytes], message: Any) -> None:
+    data = pickle.dumps(message)
+    stream.write(_HEADER.pack(len(data)) + data)
+    stream.flush()
+
+
+def _receive(stream: IO[bytes]) -> Any:
+    header = stream.read(_HEADER.size)
+    if len(header) < _HEADER.size:
+        raise EOFError
+    (size,) = _HEADER.unpack(header)
+    return pickle.loads(stream.read(size))
+
+
+def _target(spec: str) -> Callable[[Any], Any]:
+    module, _, name = spec.partition(":")
+    function: Callable[[Any], Any] = getattr(importlib.import_module(module), name)
+    return function
 
 
 class Worker:
-    """Runs `target(request)` in a separate process, one request at a time."""
+    """Runs `target(request)` in a helper process, one request at a time.
 
-    def __init__(self, target: Callable[[Any], Any], name: str) -> None:
+    `target` is named as "package.module:function" so the helper can import it."""
+
+    def __init__(self, target: str, name: str) -> None:
         self._target = target
         self._name = name
-        self._process: multiprocessing.process.BaseProcess | None = None
-        self._conn: multiprocessing.connection.Connection | None = None
+        self._process: subprocess.Popen[bytes] | None = None
 
     def start(self) -> None:
-        if self._process is not None and self._process.is_alive():
+        if self._process is not None and self._process.poll() is None:
             return
-        context = multiprocessing.get_context("spawn")
-        parent, child = context.Pipe()
-        self._process = context.Process(
-            target=_serve, args=(child, self._target), name=self._name, daemon=True
+        self._process = subprocess.Popen(
+            [sys.executable, "-m", "demoplan.planning.worker", self._target],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
         )
-        self._process.start()
-        child.close()
-        self._conn = parent
 
     def call(self, request: Any, timeout: float | None) -> Any:
         self.start()
-        assert self._conn is not None
-        self._conn.send(request)
-        if not self._conn.poll(timeout):
-            self.close(kill=True)
-            raise PlannerTimeout(f"{self._name} did not finish within {timeout:g} s")
+        process = self._process
+        assert process is not None and process.stdin and process.stdout
         try:
-            reply = self._conn.recv()
-        except EOFError:
+            _send(process.stdin, request)
+            ready, _, _ = select.select([process.stdout], [], [], timeout)
+            if not ready:
+                self.close(kill=True)
+                raise PlannerTimeout(f"{self._name} did not finish within {timeout:g} s")
+            reply = _receive(process.stdout)
+        except (EOFError, BrokenPipeError, pickle.UnpicklingError):
             self.close(kill=True)
             raise PlanningError(f"{self._name} stopped unexpectedly") from None
         if reply[0] == "error":
@@ -62,14 +84,39 @@ class Worker:
         return reply[1]
 
     def close(self, kill: bool = False) -> None:
-        if self._conn is not None:
-            self._conn.close()
-            self._conn = None
-        if self._process is not None:
-            if kill:
-                self._process.kill()
-            self._process.join(timeout=5)
-            if self._process.is_alive():
-                self._process.kill()
-                self._process.join()
-            self._process = None
+        process, self._process = self._process, None
+        if process is None:
+            return
+        if kill:
+            process.kill()
+        with contextlib.suppress(OSError):
+            if process.stdin:
+                process.stdin.close()
+        try:
+            process.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+        if process.stdout:
+            process.stdout.close()
+
+
+def serve(spec: str) -> None:
+    # The protocol owns the real stdout; anything the target prints goes to stderr instead.
+    protocol = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)
+    requests = sys.stdin.buffer
+    target = _target(spec)
+    while True:
+        try:
+            request = _receive(requests)
+        except EOFError:
+            return
+        try:
+            _send(protocol, ("ok", target(request)))
+        except Exception as exc:  # reported to the caller; the helper lives on
+            _send(protocol, ("error", f"{type(exc).__name__}: {exc}", traceback.format_exc()))
+
+
+if __name__ == "__main__":
+    serve(sys.argv[1])

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 from demoplan.world.model import EQUALITY, ROOT_TYPE, Atom, Literal, Vocabulary, is_variable
+
+if TYPE_CHECKING:
+    from demoplan.world.task import Operator
 
 
 def phrase(term: str, types: Mapping[str, str], vocabulary: Vocabulary) -> str:
@@ -64,3 +68,17 @@ def _capitalise_nothing(text: str) -> str:
     # Sentences are embedded in others ("moveObject needs '...'"), so they keep lower case and
     # collapse the double spaces an empty template slot can leave.
     return re.sub(r"\s+", " ", text).strip()
+
+
+def operator_sentences(
+    op: Operator, vocabulary: Vocabulary, objects: Mapping[str, str]
+) -> tuple[list[str], list[str]]:
+    """The operator's preconditions and effects as sentences, positive facts first."""
+    terms = {**objects, **op.param_types()}
+
+    def order(lit: Literal) -> tuple[bool, bool, Atom]:
+        return (not lit.positive, lit.is_equality, lit.atom)
+
+    pre = [literal_sentence(lit, terms, vocabulary) for lit in sorted(op.preconditions, key=order)]
+    eff = [literal_sentence(lit, terms, vocabulary) for lit in sorted(op.effects(), key=order)]
+    return pre, eff

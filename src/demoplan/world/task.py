@@ -99,6 +99,10 @@ class GroundAction:
         # Deletes first, then adds: an atom both deleted and added stays true (PDDL semantics).
         return (state - self.delete) | self.add
 
+    def effects_hold(self, state: State) -> bool:
+        """Whether a state shows this action's effects (its adds true, its deletes false)."""
+        return self.add <= state and not ((self.delete - self.add) & state)
+
     def failed_preconditions(self, state: State) -> list[Literal]:
         failed = [Literal(a, True) for a in sorted(self.pos - state)]
         failed += [Literal(a, False) for a in sorted(self.neg & state)]

@@ -1,0 +1,197 @@
+"""The `demoplan` command.
+
+Exit codes: 0 success, 1 no plan / nothing learned, 2 bad input (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from demoplan.errors import DemoplanError, PlannerTimeout
+from demoplan.induction import POLICIES, Policy, learn_domain
+from demoplan.planning import DEFAULT_PLANNER, PLANNERS, Planner, make_planner, plan
+from demoplan.world.cell import cell_vocabulary
+
+EXIT_OK, EXIT_NO_RESULT, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        # One line, like every other bad-input error (argparse's default adds a usage block).
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def write_atomically(path: Path, text: str) -> None:
+    """Write next to the target and rename, so an existing file is never left half-written."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _err(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+def cmd_learn(args: argparse.Namespace) -> int:
+    from demoplan.pddl import domain_to_pddl, read_domain
+    from demoplan.pddl.trajectories import read_trajectory
+
+    skeleton = read_domain(args.skeleton, cell_vocabulary())
+    demos = [d for path in args.trajectories for d in read_trajectory(path, skeleton)]
+    learned = learn_domain(skeleton, demos, POLICIES[args.policy])
+    failures = sum(not d.succeeded for d in demos)
+    print(
+        f"read {len(demos)} transition(s) ({failures} failed) from "
+        f"{len(args.trajectories)} trajectory file(s)"
+    )
+    for note in learned.notes if args.verbose else ():
+        print(f"  note: {note}")
+    if not learned.domain.operators:
+        _err(f"nothing learned: no action was seen succeeding ({', '.join(learned.unlearned)})")
+        return EXIT_NO_RESULT
+    write_atomically(Path(args.output), domain_to_pddl(learned.domain))
+    names = ", ".join(op.name for op in learned.domain.operators)
+    print(f"learned {len(learned.domain.operators)} action(s) ({names}) -> {args.output}")
+    if learned.unlearned:
+        print(f"not learned (never seen succeeding): {', '.join(learned.unlearned)}")
+    return EXIT_OK
+
+
+def _with_planner(name: str, run: Callable[[Planner], int]) -> int:
+    planner = make_planner(name)
+    try:
+        return run(planner)
+    finally:
+        planner.close()
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from demoplan.diagnosis import explain
+    from demoplan.pddl import read_task
+
+    task = read_task(args.domain, args.problem, cell_vocabulary())
+
+    def run(planner: Planner) -> int:
+        try:
+            result = plan(task, planner, optimal=args.optimal, timeout=args.timeout)
+        except PlannerTimeout as exc:
+            _err(f"no plan: {exc}")
+            return EXIT_NO_RESULT
+        if args.verbose and result.log:
+            _err(result.log.rstrip())
+        if not result.solved:
+            _err(f"no plan ({result.outcome.value}, {result.planner}, {result.seconds:.2f} s)")
+            for line in explain(task).lines():
+                _err(f"  {line}")
+            return EXIT_NO_RESULT
+        assert result.plan is not None
+        sys.stdout.write(result.plan.ipc())
+        kind = "optimal" if args.optimal else "satisficing"
+        print(
+            f"; validated: {len(result.plan)} step(s) reach the goal "
+            f"({result.planner}, {kind}, {result.seconds:.3f} s)"
+        )
+        return EXIT_OK
+
+    return _with_planner(args.planner, run)
+
+
+def cmd_explain(args: argparse.Namespace) -> int:
+    from demoplan.diagnosis import explain
+    from demoplan.pddl import read_task
+
+    task = read_task(args.domain, args.problem, cell_vocabulary())
+
+    def run(planner: Planner) -> int:
+        result = plan(task, planner, timeout=args.timeout)
+        if result.solved:
+            assert result.plan is not None
+            print(f"There is a plan of {len(result.plan)} step(s); nothing to explain.")
+            return EXIT_OK
+        for line in explain(task).lines():
+            print(line)
+        return EXIT_NO_RESULT
+
+    return _with_planner(args.planner, run)
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from demoplan.study.paper import PaperStudy
+
+    def run(planner: Planner) -> int:
+        print(
+            f"The paper's four scenarios, symbolic, with the '{args.policy}' policy. The scenes "
+            "and the outcome of a step are the protocol's recorded observations; "
+            "`demoplan study` observes them in the physics work cell."
+        )
+        records = PaperStudy(planner, POLICIES[args.policy]).run()
+        print("")
+        print("Summary:")
+        for r in records:
+            print(f"  {r.number}. {r.title}: {r.outcome}")
+        return EXIT_OK
+
+    return _with_planner(args.planner, run)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="demoplan", description=__doc__)
+    parser.add_argument("--verbose", action="store_true", help="show planner logs and notes")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    planners = f"{', '.join(PLANNERS)} or any unified-planning engine (e.g. pyperplan)"
+
+    learn = sub.add_parser("learn", help="learn a domain from trajectory files")
+    learn.add_argument("skeleton", help="domain with types, predicates and parameter-only actions")
+    learn.add_argument("trajectories", nargs="+", help="SAM .trajectory or AMLGym trajectory files")
+    learn.add_argument("-o", "--output", required=True, help="where to write the learned domain")
+    learn.add_argument("--policy", choices=sorted(POLICIES), default=Policy.CONSERVATIVE.value)
+    learn.set_defaults(run=cmd_learn)
+
+    for name, run, text in (
+        ("plan", cmd_plan, "plan, validate and print the plan in IPC format"),
+        ("explain", cmd_explain, "say why a problem has no plan"),
+    ):
+        command = sub.add_parser(name, help=text)
+        command.add_argument("domain")
+        command.add_argument("problem")
+        command.add_argument("--planner", default=DEFAULT_PLANNER, help=planners)
+        command.add_argument("--timeout", type=float, default=60.0, help="seconds (default 60)")
+        if name == "plan":
+            command.add_argument("--optimal", action="store_true", help="shortest plan")
+        command.set_defaults(run=run)
+
+    scenarios = sub.add_parser("scenarios", help="the paper's four scenarios as a narrative")
+    scenarios.add_argument("--policy", choices=sorted(POLICIES), default=Policy.CHANGED.value)
+    scenarios.add_argument("--planner", default=DEFAULT_PLANNER, help=planners)
+    scenarios.set_defaults(run=cmd_scenarios)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.run(args)
+    except DemoplanError as exc:
+        print(f"demoplan: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("demoplan: interrupted", file=sys.stderr)
+        return 130
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,261 @@
+"""Why an executed step did not do what the model predicted, and what to change.
+
+The demonstrations are the evidence. A literal that held before every successful demonstration
+but not before this step is a likely missing precondition ("zone A was empty every time you
+showed me, but not here"). A change every demonstration showed but the model lacks is a missing
+effect. A predicted change that did not happen is a wrong effect — unless the demonstrations all
+showed it, in which case the context, not the effect, is to blame. Each suggestion carries the
+edit that applies it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from enum import Enum
+
+from demoplan.induction.demonstration import Demonstration
+from demoplan.induction.edits import (
+    AddEffect,
+    AddPrecondition,
+    Edit,
+    RemoveEffect,
+    RemovePrecondition,
+)
+from demoplan.induction.evidence import AtomEvidence, candidate_atoms, evidence
+from demoplan.world.language import literal_sentence, negate, sentence
+from demoplan.world.model import Atom, Literal, State, Vocabulary, is_variable
+from demoplan.world.task import Operator
+
+
+class SuggestionKind(Enum):
+    MISSING_PRECONDITION = "missing precondition"
+    MISSING_EFFECT = "missing effect"
+    WRONG_EFFECT = "wrong effect"
+    OVER_SPECIFIC = "over-specific precondition"
+
+
+@dataclass(frozen=True)
+class Suggestion:
+    kind: SuggestionKind
+    edit: Edit
+    #: The literal as the user reads it, e.g. "zone A is empty".
+    sentence: str
+    reason: str
+    score: float
+
+    def line(self) -> str:
+        return f"{self.kind.value}: '{self.sentence}' — {self.reason}"
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    step: str
+    #: The step's own effects did not all happen: it failed. Otherwise only facts the model
+    #: does not speak about changed (side effects it has not learned).
+    failed: bool
+    #: Predicted facts that were not observed, and observed changes nobody predicted, as sentences.
+    expected_not_observed: tuple[str, ...]
+    unexpected: tuple[str, ...]
+    suggestions: tuple[Suggestion, ...]
+
+    @property
+    def mismatch(self) -> bool:
+        return bool(self.expected_not_observed or self.unexpected)
+
+    def lines(self) -> list[str]:
+        if self.failed:
+            out = [f"{self.step} failed:"]
+            out += [f"  expected {s}, but it is not so" for s in self.expected_not_observed]
+            out += [f"  unexpected: {s}" for s in self.unexpected]
+        else:
+            changes = [negate(s) for s in self.expected_not_observed] + list(self.unexpected)
+            out = [f"{self.step} worked; it also changed what the model does not predict:"]
+            out += [f"  {s}" for s in changes]
+        if self.suggestions:
+            out.append("Suggested changes, most likely first:")
+            out += [f"  {i}. {s.line()}" for i, s in enumerate(self.suggestions, 1)]
+        return out
+
+
+def diagnose(
+    op: Operator,
+    args: Sequence[str],
+    pre: State,
+    predicted: State,
+    observed: State,
+    demos: Sequence[Demonstration],
+    vocabulary: Vocabulary,
+    objects: Mapping[str, str],
+    negative: bool = True,
+) -> Diagnosis:
+    """Compare a step's predicted and observed outcome against the action's demonstrations.
+
+    `objects` maps every object of the scene (and the operator's constants) to its type."""
+    binding = {p.variable: a for p, a in zip(op.params, args, strict=True)}
+    terms = {c: objects[c] for c in op.constants() if c in objects}
+    terms.update(op.param_types())
+    successes = [d for d in demos if d.succeeded]
+    table = evidence(
+        candidate_atoms(vocabulary, terms), successes, [d.binding(op) for d in successes]
+    )
+    step = f"({' '.join((op.name, *args))})"
+    missed = sorted(predicted - observed)
+    surprising = sorted(observed - predicted)
+    involved = {a for atom in [*missed, *surprising] for a in atom.args}
+    here = {**objects}
+
+    suggestions: list[Suggestion] = []
+    suggestions += _missing_preconditions(
+        op, table, binding, pre, terms, vocabulary, involved, negative
+    )
+    suggestions += _missing_effects(op, table, binding, pre, observed, terms, vocabulary)
+    suggestions += _wrong_effects(op, table, binding, observed, terms, vocabulary)
+    suggestions += over_specific_preconditions(op, table, terms, vocabulary)
+    ground = op.ground(list(args))
+    failed = not ground.effects_hold(observed)
+    if not failed:
+        # The step did what it should; only what it also changed is news to the model.
+        suggestions = [s for s in suggestions if s.kind is SuggestionKind.MISSING_EFFECT]
+    suggestions.sort(key=lambda s: (-s.score, s.kind.value, s.sentence))
+    return Diagnosis(
+        step=step,
+        failed=failed,
+        expected_not_observed=tuple(sentence(a, here, vocabulary) for a in missed),
+        unexpected=tuple(sentence(a, here, vocabulary) for a in surprising),
+        suggestions=tuple(suggestions),
+    )
+
+
+def _missing_preconditions(
+    op: Operator,
+    table: Mapping[Atom, AtomEvidence],
+    binding: Mapping[str, str],
+    pre: State,
+    terms: Mapping[str, str],
+    vocabulary: Vocabulary,
+    involved: set[str],
+    negative: bool,
+) -> list[Suggestion]:
+    out = []
+    for atom, ev in table.items():
+        if ev.demos == 0:
+            continue
+        for positive in (True, False) if negative or atom.predicate == "=" else (True,):
+            lit = Literal(atom, positive)
+            always = ev.held_before == ev.demos if positive else ev.held_before == 0
+            if not always or lit in op.preconditions:
+                continue
+            if lit.substitute(binding).holds(pre):
+                continue
+            ground = atom.substitute(binding)
+            relevance = len(set(ground.args) & involved) / max(1, len(ground.args))
+            out.append(
+                Suggestion(
+                    SuggestionKind.MISSING_PRECONDITION,
+                    AddPrecondition(lit),
+                    literal_sentence(lit, terms, vocabulary),
+                    f"held before every demonstration ({ev.demos}) but not before this step",
+                    2.0 + relevance + (0.1 if positive else 0.0),
+                )
+            )
+    return out
+
+
+def _missing_effects(
+    op: Operator,
+    table: Mapping[Atom, AtomEvidence],
+    binding: Mapping[str, str],
+    pre: State,
+    observed: State,
+    terms: Mapping[str, str],
+    vocabulary: Vocabulary,
+) -> list[Suggestion]:
+    out = []
+    for atom, ev in table.items():
+        ground = atom.substitute(binding)
+        if atom.predicate == "=":
+            continue
+        if ev.always_added and atom not in op.add:
+            seen_now = ground in observed and ground not in pre
+            lit = Literal(atom, True)
+        elif ev.always_deleted and atom not in op.delete:
+            seen_now = ground in pre and ground not in observed
+            lit = Literal(atom, False)
+        else:
+            continue
+        now = " and here too" if seen_now else ""
+        out.append(
+            Suggestion(
+                SuggestionKind.MISSING_EFFECT,
+                AddEffect(lit),
+                literal_sentence(lit, terms, vocabulary),
+                f"every demonstration ({ev.demos}) changed it{now}, but the model does not "
+                "predict it",
+                1.5 + (0.3 if seen_now else 0.0),
+            )
+        )
+    return out
+
+
+def _wrong_effects(
+    op: Operator,
+    table: Mapping[Atom, AtomEvidence],
+    binding: Mapping[str, str],
+    observed: State,
+    terms: Mapping[str, str],
+    vocabulary: Vocabulary,
+) -> list[Suggestion]:
+    out = []
+    for lit in sorted(op.effects()):
+        ground = lit.substitute(binding)
+        if ground.holds(observed):
+            continue
+        ev = table.get(lit.atom)
+        shown = ev is not None and (ev.always_added if lit.positive else ev.always_deleted)
+        reason = (
+            "did not happen here, though it happened in every demonstration: a missing "
+            "precondition is the likelier cause"
+            if shown
+            else "did not happen here, and the demonstrations do not all show it"
+        )
+        out.append(
+            Suggestion(
+                SuggestionKind.WRONG_EFFECT,
+                RemoveEffect(lit),
+                literal_sentence(lit, terms, vocabulary),
+                reason,
+                0.5 if shown else 1.8,
+            )
+        )
+    return out
+
+
+def over_specific_preconditions(
+    op: Operator,
+    table: Mapping[Atom, AtomEvidence],
+    terms: Mapping[str, str],
+    vocabulary: Vocabulary,
+) -> list[Suggestion]:
+    """Preconditions about one property of a single object (its colour, say) that every
+    demonstration happened to share; they keep the action from applying to other objects."""
+    out = []
+    for lit in sorted(op.preconditions):
+        atom = lit.atom
+        if lit.is_equality or len(atom.args) != 1 or not lit.positive:
+            continue
+        ev = table.get(atom)
+        if ev is None or ev.added or ev.deleted:
+            continue
+        fixed = "" if is_variable(atom.args[0]) else " of a fixed object"
+        out.append(
+            Suggestion(
+                SuggestionKind.OVER_SPECIFIC,
+                RemovePrecondition(lit),
+                literal_sentence(lit, terms, vocabulary),
+                f"true in every demonstration{fixed} but never changed by the action: it may be "
+                "incidental and stops the action applying to other objects",
+                0.3,
+            )
+        )
+    return out

@@ -1,0 +1,352 @@
+"""The paper's four scenarios, at the symbolic level.
+
+The teaching loop of the paper — demonstrate, inspect the model, face a new context, fix the
+model, plan — run on symbolic states. The states a perceiving robot would report are this
+protocol's data (the scenes of the paper's figure 4); everything else — the learned operator,
+planning, explanations, the diagnosis of the failed step and the fixes — is computed.
+`Observe` is where a work cell plugs in: the default one returns the scenario's recorded outcome.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from demoplan.diagnosis import diagnose, explain
+from demoplan.induction import (
+    AddEffect,
+    AddPrecondition,
+    Demonstration,
+    Edit,
+    EditHistory,
+    Lift,
+    Policy,
+    learn_operator,
+)
+from demoplan.pddl.writer import operator_to_pddl
+from demoplan.planning import Planner, PlanResult, plan
+from demoplan.world import Atom, Domain, Operator, Problem, State, Task, Vocabulary
+from demoplan.world.cell import cell_vocabulary
+from demoplan.world.language import literal_sentence, operator_sentences, sentence
+from demoplan.world.model import pos
+
+RED, BLUE = "red_block", "blue_block"
+ROLES = (("obj", RED), ("from", "D"), ("to", "A"))
+
+
+def scene(
+    blocks: dict[str, str], zones: Sequence[str], stacked: dict[str, str] | None = None
+) -> State:
+    """A perceived state: `blocks` maps block → zone it sits on, `stacked` block → block below.
+    Colours come from the block names; empty zones and clear blocks are derived."""
+    stacked = stacked or {}
+    atoms = {Atom("at", (b, z)) for b, z in blocks.items()}
+    atoms |= {Atom("on", (b, below)) for b, below in stacked.items()}
+    atoms |= {Atom(b.split("_")[0], (b,)) for b in [*blocks, *stacked]}
+    atoms |= {Atom("empty", (z,)) for z in zones if z not in blocks.values()}
+    atoms |= {Atom("clear", (b,)) for b in [*blocks, *stacked] if b not in stacked.values()}
+    return frozenset(atoms)
+
+
+def objects_of(s: State, zones: Sequence[str]) -> dict[str, str]:
+    blocks = {a.args[0] for a in s if a.predicate in ("at", "on")}
+    return {**{b: "block" for b in sorted(blocks)}, **{z: "zone" for z in zones}}
+
+
+class Observe(Protocol):
+    """Executes a validated plan step and returns the state perceived afterwards."""
+
+    def __call__(self, task: Task, step: tuple[str, tuple[str, ...]], before: State) -> State: ...
+
+
+def predicted_outcome(task: Task, step: tuple[str, tuple[str, ...]], before: State) -> State:
+    return task.ground_action(step[0], step[1]).apply(before)
+
+
+@dataclass
+class ScenarioRecord:
+    number: int
+    title: str
+    operator_pddl: list[str] = field(default_factory=list)
+    plans: list[list[str]] = field(default_factory=list)
+    explanations: list[list[str]] = field(default_factory=list)
+    diagnosis: list[str] = field(default_factory=list)
+    applied: list[str] = field(default_factory=list)
+    outcome: str = ""
+    final_state: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, object]:
+        return dict(self.__dict__)
+
+
+class PaperStudy:
+    """Runs the four scenarios with one planner; `say` receives the narrative line by line."""
+
+    def __init__(
+        self,
+        planner: Planner,
+        policy: Policy = Policy.CHANGED,
+        say: Callable[[str], None] = print,
+        observe: Observe | None = None,
+        vocabulary: Vocabulary | None = None,
+    ) -> None:
+        self.planner = planner
+        self.policy = policy
+        self.say = say
+        self.vocabulary = vocabulary or cell_vocabulary(("red", "blue", "green", "yellow"))
+        self.observe: Observe = observe or _recorded_outcomes
+        self.demos: list[Demonstration] = []
+        self.history: EditHistory | None = None
+        self.constants: dict[str, str] = {}
+        self.records: list[ScenarioRecord] = []
+
+    # -- the protocol ---------------------------------------------------------------------
+
+    def run(self) -> list[ScenarioRecord]:
+        self.scenario_1()
+        self.scenario_2()
+        self.scenario_3()
+        self.scenario_4()
+        return self.records
+
+    def scenario_1(self) -> ScenarioRecord:
+        record = self._begin(1, "Teach moveObject: the red block from zone D to zone A")
+        demo = self.demonstrate(RED, "D", "A", blocks={RED: "D"}, zones=("A", "D"))
+        self.say(f"  Demonstration {demo.label()} observed.")
+        self._learn(lift=())
+        self._show_model(record)
+        record.outcome = "taught"
+        return record
+
+    def scenario_2(self) -> ScenarioRecord:
+        record = self._begin(2, "A blue block on zone D: can moveObject move it to zone A?")
+        task = self._task("s2", {BLUE: "D"}, ("A", "D"), goal=[("at", BLUE, "A")])
+        if self._plan(task, record).solved:
+            record.outcome = "unexpected plan"
+            return record
+        explanation = explain(task, roles={RED: "obj"})
+        self._explain(explanation.lines(), record)
+        lift = next((e for e in explanation.suggestions() if isinstance(e, Lift)), None)
+        if lift is not None:
+            self._apply([lift], record)
+        task = self._task("s2", {BLUE: "D"}, ("A", "D"), goal=[("at", BLUE, "A")])
+        result = self._plan(task, record)
+        if not result.solved and self.policy is Policy.CONSERVATIVE:
+            self._explain(explain(task).lines(), record)
+            self.say("  The safe model needs evidence that colour does not matter: demonstrate it.")
+            demo = self.demonstrate(BLUE, "D", "A", blocks={BLUE: "D"}, zones=("A", "D"))
+            self.say(f"  Demonstration {demo.label()} observed.")
+            self._learn(lift=("obj",))
+            record.applied.append("relearned from both demonstrations")
+            self._show_model(record)
+            task = self._task("s2", {BLUE: "D"}, ("A", "D"), goal=[("at", BLUE, "A")])
+            result = self._plan(task, record)
+        record.outcome = self._execute(task, result, record)
+        return record
+
+    def scenario_3(self) -> ScenarioRecord:
+        record = self._begin(3, "Blue on A, red on D: move the red block to zone A")
+        blocks = {BLUE: "A", RED: "D"}
+        task = self._task("s3", blocks, ("A", "D"), goal=[("at", RED, "A")])
+        result = self._plan(task, record)
+        if not result.solved:
+            self._explain(explain(task).lines(), record)
+            record.outcome = "refused: the model already requires a free arrival zone"
+            return record
+        outcome = self._execute(task, result, record)
+        if outcome == "success":
+            record.outcome = outcome
+            return record
+        fixes = self._fixes(record)
+        self._apply(fixes, record)
+        task = self._task("s3", blocks, ("A", "D"), goal=[("at", RED, "A")])
+        again = self._plan(task, record)
+        if again.solved:
+            record.outcome = "still plans onto an occupied zone"
+            return record
+        self._explain(explain(task).lines(), record)
+        record.outcome = "fixed: the model now refuses to stack onto an occupied zone"
+        return record
+
+    def scenario_4(self) -> ScenarioRecord:
+        record = self._begin(4, "Blue on A, red on D, a free zone M: swap the two blocks")
+        zones = ("A", "D", "M")
+        if self.policy is Policy.CHANGED:
+            self._apply([Lift("D", "from", "zone"), Lift("A", "to", "zone")], record)
+        else:
+            self._learn(lift=None)
+            record.applied.append("relearned with the zones generalised")
+            self._show_model(record)
+        task = self._task(
+            "s4", {BLUE: "A", RED: "D"}, zones, goal=[("at", RED, "A"), ("at", BLUE, "D")]
+        )
+        result = self._plan(task, record)
+        record.outcome = self._execute(task, result, record)
+        return record
+
+    # -- steps ----------------------------------------------------------------------------
+
+    def demonstrate(
+        self, block: str, source: str, target: str, blocks: dict[str, str], zones: Sequence[str]
+    ) -> Demonstration:
+        before = scene(blocks, zones)
+        after = scene({**blocks, block: target}, zones)
+        demo = Demonstration(
+            "moveObject",
+            (("obj", block), ("from", source), ("to", target)),
+            objects_of(before, zones),
+            before,
+            after,
+            manipulated="obj",
+            source=f"demonstration {len(self.demos) + 1}",
+        )
+        self.demos.append(demo)
+        return demo
+
+    @property
+    def operator(self) -> Operator:
+        assert self.history is not None, "teach an action first"
+        return self.history.current
+
+    def _learn(self, lift: tuple[str, ...] | None) -> None:
+        learned = learn_operator(self.demos, self.vocabulary, policy=self.policy, lift=lift)
+        self.history = EditHistory(learned.operator)
+        self.constants = dict(learned.constants)
+
+    def _apply(self, edits: Sequence[Edit], record: ScenarioRecord) -> None:
+        assert self.history is not None
+        for edit in edits:
+            self.history = self.history.apply(edit)
+            record.applied.append(edit.describe())
+            self.say(f"  Fix applied: {edit.describe()}")
+        self.constants = {c: t for c, t in self.constants.items() if c in self.operator.constants()}
+        self._show_model(record)
+
+    def _task(
+        self, name: str, blocks: dict[str, str], zones: Sequence[str], goal: list[tuple[str, ...]]
+    ) -> Task:
+        init = scene(blocks, zones)
+        objects = {o: t for o, t in objects_of(init, zones).items() if o not in self.constants}
+        domain = Domain("workcell", self.vocabulary, (self.operator,), self.constants)
+        problem = Problem(name, "workcell", objects, init, tuple(pos(*g) for g in goal))
+        task = Task(domain, problem)
+        goal_text = " and ".join(
+            literal_sentence(g, task.objects, self.vocabulary) for g in problem.goal
+        )
+        self.say(f"  Scene: {self._describe(init, task)}. Goal: {goal_text}.")
+        return task
+
+    def _plan(self, task: Task, record: ScenarioRecord) -> PlanResult:
+        result = plan(task, self.planner)
+        if result.solved:
+            assert result.plan is not None
+            steps = result.plan.ipc().splitlines()
+            record.plans.append(steps)
+            self.say(f"  Plan ({len(steps)} step(s), validated): {' '.join(steps)}")
+        else:
+            self.say(f"  No plan ({result.outcome.value}).")
+        return result
+
+    def _explain(self, lines: list[str], record: ScenarioRecord) -> None:
+        record.explanations.append(lines)
+        for line in lines:
+            self.say(f"  Why: {line}")
+
+    def _execute(self, task: Task, result: PlanResult, record: ScenarioRecord) -> str:
+        if not result.solved:
+            return "no plan"
+        assert result.plan is not None
+        state = task.problem.init
+        for step in result.plan.steps:
+            predicted = predicted_outcome(task, step, state)
+            observed = self.observe(task, step, state)
+            if observed != predicted:
+                op = task.domain.operator(step[0])
+                diagnosis = diagnose(
+                    op,
+                    step[1],
+                    state,
+                    predicted,
+                    observed,
+                    self.demos,
+                    self.vocabulary,
+                    task.objects,
+                )
+                for line in diagnosis.lines():
+                    self.say(f"  {line}")
+                if diagnosis.failed:
+                    record.diagnosis = diagnosis.lines()
+                    self._last_diagnosis = diagnosis
+                    record.final_state = self._sentences(observed, task)
+                    return "step failed"
+            state = observed
+        record.final_state = self._sentences(state, task)
+        reached = task.goal_reached(state)
+        self.say(f"  Executed; the goal is {'reached' if reached else 'NOT reached'}.")
+        return "success" if reached else "goal not reached"
+
+    def _fixes(self, record: ScenarioRecord) -> list[Edit]:
+        """The fix the paper's users converged on: the top missing precondition, and the
+        effects every demonstration showed that the model lacks."""
+        diagnosis = self._last_diagnosis
+        edits: list[Edit] = []
+        top = next(
+            (s.edit for s in diagnosis.suggestions if isinstance(s.edit, AddPrecondition)), None
+        )
+        if top is not None:
+            edits.append(top)
+        edits += [s.edit for s in diagnosis.suggestions if isinstance(s.edit, AddEffect)]
+        return edits
+
+    # -- narrative --------------------------------------------------------------------------
+
+    def _begin(self, number: int, title: str) -> ScenarioRecord:
+        record = ScenarioRecord(number, title)
+        self.records.append(record)
+        self.say("")
+        self.say(f"Scenario {number}: {title}")
+        return record
+
+    def _show_model(self, record: ScenarioRecord) -> None:
+        op = self.operator
+        pre, eff = operator_sentences(op, self.vocabulary, self.constants)
+        self.say(f"  Model {op.name}:")
+        self.say(f"    preconditions: {_join(pre)}")
+        self.say(f"    effects:       {_join(eff)}")
+        text = operator_to_pddl(op)
+        record.operator_pddl.append(text)
+        for line in text.rstrip().splitlines():
+            self.say(f"    | {line}")
+
+    def _describe(self, s: State, task: Task) -> str:
+        placed = [a for a in sorted(s) if a.predicate in ("at", "on")]
+        return "; ".join(sentence(a, task.objects, self.vocabulary) for a in placed)
+
+    def _sentences(self, s: State, task: Task) -> list[str]:
+        return [sentence(a, task.objects, self.vocabulary) for a in sorted(s)]
+
+
+def _join(items: list[str]) -> str:
+    return "; ".join(f"'{i}'" for i in items) or "none"
+
+
+def _recorded_outcomes(task: Task, step: tuple[str, tuple[str, ...]], before: State) -> State:
+    """What the work cell reports after a step, without a work cell: the paper's figure 4.
+
+    A block put on an occupied zone lands on the block already there (scenario 3's failure);
+    otherwise the move happens as demonstrated."""
+    ground = task.ground_action(step[0], step[1])
+    moved = [a.args[0] for a in ground.add if a.predicate == "at"]
+    target = [a.args[1] for a in ground.add if a.predicate == "at"]
+    if not moved:
+        return ground.apply(before)
+    block, zone = moved[0], target[0]
+    blocks = {a.args[0]: a.args[1] for a in before if a.predicate == "at"}
+    stacked = {a.args[0]: a.args[1] for a in before if a.predicate == "on"}
+    zones = sorted({o for o, t in task.objects.items() if t == "zone"})
+    occupant = next((b for b, z in blocks.items() if z == zone and b != block), None)
+    blocks.pop(block, None)
+    if occupant is None:
+        return scene({**blocks, block: zone}, zones, stacked)
+    return scene(blocks, zones, {**stacked, block: occupant})
