@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from demoplan.errors import DemoplanError, InputError, UnknownNameError
+from demoplan.pddl.sexpr import SList, Symbol, parse_sexprs
 from demoplan.world.model import (
     EQUALITY,
     ROOT_TYPE,
@@ -31,20 +32,44 @@ T = TypeVar("T")
 def read_domain(path: str | Path, language: Vocabulary | None = None) -> Domain:
     """Read a domain file. `language` supplies sentence templates and type phrases for
     predicates and types of the same name and signature (e.g. the work cell's)."""
-    import pddl
+    from pddl.parser.domain import DomainParser
 
     path = Path(path)
     text = _read_text(path)
-    parsed = _parse(lambda: pddl.parse_domain(path), path, text)
+    body = with_empty_action_bodies(text, path)
+    parsed = _parse(lambda: DomainParser()(body), path, text)
     return _convert(lambda: _domain(parsed, language), path, text)
 
 
+def with_empty_action_bodies(text: str, path: str | Path) -> str:
+    """Give parameter-only actions (learning skeletons) an empty precondition and effect.
+
+    Skeletons declare actions with `:parameters` only; the `pddl` parser needs a body. Offsets
+    are kept line-for-line, so errors still point at the user's lines."""
+    try:
+        exprs = parse_sexprs(text, path)
+    except InputError:
+        return text  # let the PDDL parser report the syntax error with its expectations
+    inserts = []
+    for expr in exprs:
+        if not isinstance(expr, SList):
+            continue
+        for item in expr.items:
+            if isinstance(item, SList) and item.head() == ":action":
+                words = {x.text.lower() for x in item.items if isinstance(x, Symbol)}
+                if not words & {":precondition", ":effect"}:
+                    inserts.append(item.end)
+    for offset in sorted(inserts, reverse=True):
+        text = text[:offset] + " :precondition (and) :effect (and)" + text[offset:]
+    return text
+
+
 def read_problem(path: str | Path, domain: Domain) -> Problem:
-    import pddl
+    from pddl.parser.problem import ProblemParser
 
     path = Path(path)
     text = _read_text(path)
-    parsed = _parse(lambda: pddl.parse_problem(path), path, text)
+    parsed = _parse(lambda: ProblemParser()(text), path, text)
     problem = _convert(lambda: _problem(parsed), path, text)
     if problem.domain.lower() != domain.name.lower():
         line = _line_of(text, problem.domain)
@@ -58,7 +83,7 @@ def read_domain_text(text: str, name: str = "<domain>") -> Domain:
     """Parse domain text (writes nothing to disk): used by round-trip checks."""
     from pddl.parser.domain import DomainParser
 
-    parsed = _parse(lambda: DomainParser()(text), Path(name), text)
+    parsed = _parse(lambda: DomainParser()(with_empty_action_bodies(text, name)), Path(name), text)
     return _convert(lambda: _domain(parsed, None), Path(name), text)
 
 
@@ -87,6 +112,7 @@ def _read_text(path: Path) -> str:
 
 def _parse(parse: Callable[[], T], path: Path, text: str) -> T:
     import lark
+    from pddl.exceptions import PDDLError
 
     try:
         return parse()
@@ -95,6 +121,19 @@ def _parse(parse: Callable[[], T], path: Path, text: str) -> T:
     except lark.exceptions.VisitError as exc:
         inner = exc.orig_exc
         raise InputError(path, _line_of(text, str(inner)), _clean(str(inner))) from None
+    except PDDLError as exc:
+        message = str(exc)
+        missing = re.search(r":([\w-]+) not found", message)
+        if missing and missing.group(1) in _CONSTRUCTS:
+            keyword = _CONSTRUCTS[missing.group(1)]
+            line = _line_of_construct(text, keyword)
+            raise InputError(
+                path,
+                line,
+                f"'({keyword} ...)' needs :{missing.group(1)}, which demoplan does not support; "
+                "use a conjunction of literals",
+            ) from None
+        raise InputError(path, _line_of(text, message), _clean(message)) from None
     except (ValueError, TypeError, AssertionError, KeyError) as exc:
         raise InputError(path, _line_of(text, str(exc)), _clean(str(exc))) from None
 
@@ -106,6 +145,23 @@ def _convert(convert: Callable[[], T], path: Path, text: str) -> T:
         raise InputError(path, _line_of(text, exc.near), exc.what) from None
     except DemoplanError as exc:
         raise InputError(path, _line_of(text, str(exc)), str(exc)) from None
+
+
+_CONSTRUCTS = {
+    "disjunctive-preconditions": "or",
+    "existential-preconditions": "exists",
+    "universal-preconditions": "forall",
+    "conditional-effects": "when",
+    "equality": "=",
+    "negative-preconditions": "not",
+}
+
+
+def _line_of_construct(text: str, keyword: str) -> int | None:
+    for number, line in enumerate(text.splitlines(), 1):
+        if re.search(rf"\(\s*{re.escape(keyword)}[\s(]", line, re.IGNORECASE):
+            return number
+    return None
 
 
 def _expected(exc: Any, text: str) -> str:

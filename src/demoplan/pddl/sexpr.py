@@ -21,6 +21,8 @@ class Symbol:
 class SList:
     items: tuple[SExpr, ...]
     line: int
+    #: Offset of the closing parenthesis in the text.
+    end: int = -1
 
     def head(self) -> str:
         return (
@@ -53,7 +55,7 @@ def parse_sexprs(text: str, path: str | Path) -> list[SExpr]:
             if len(stack) == 1:
                 raise InputError(path, line, "unexpected ')': no '(' is open here")
             items, start = stack.pop()
-            stack[-1][0].append(SList(tuple(items), start))
+            stack[-1][0].append(SList(tuple(items), start, i))
             i += 1
         else:
             j = i

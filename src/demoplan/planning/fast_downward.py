@@ -15,7 +15,6 @@ anyway, and the translator's reachability pass is a fifth of its time on large t
 from __future__ import annotations
 
 import contextlib
-import importlib.resources
 import importlib.util
 import io
 import os
@@ -43,8 +42,12 @@ _UNSOLVABLE = {10, 11, 12}
 _TIMEOUT = {21, 23}
 
 
+@cache
 def downward_dir() -> Path:
-    path = Path(str(importlib.resources.files("up_fast_downward"))) / "downward"
+    # Located without importing up_fast_downward, which would import unified-planning (~1.5 s).
+    spec = importlib.util.find_spec("up_fast_downward")
+    locations = list(spec.submodule_search_locations or []) if spec else []
+    path = Path(locations[0]) / "downward" if locations else Path("up_fast_downward-missing")
     if not (path / "fast-downward.py").exists():
         raise PlanningError(
             f"Fast Downward is not where up-fast-downward puts it ({path}); "

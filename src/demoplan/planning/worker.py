@@ -23,6 +23,8 @@ from typing import IO, Any
 from demoplan.errors import PlannerTimeout, PlanningError
 
 _HEADER = struct.Struct("!Q")
+#: Seconds a helper may take to start and import what it runs.
+_START_TIMEOUT = 120.0
 
 
 def _send(stream: IO[bytes], message: Any) -> None:
@@ -64,6 +66,18 @@ class Worker:
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
         )
+        # Wait until the helper has imported its target, so a call's timeout measures the call.
+        assert self._process.stdout is not None
+        ready, _, _ = select.select([self._process.stdout], [], [], _START_TIMEOUT)
+        try:
+            if not ready or _receive(self._process.stdout) != ("ready",):
+                raise EOFError
+        except (EOFError, pickle.UnpicklingError):
+            self.close(kill=True)
+            raise PlanningError(
+                f"{self._name} did not start; check the installation with: "
+                f"{sys.executable} -m demoplan.planning.worker {self._target}"
+            ) from None
 
     def call(self, request: Any, timeout: float | None) -> Any:
         self.start()
@@ -107,6 +121,7 @@ def serve(spec: str) -> None:
     os.dup2(2, 1)
     requests = sys.stdin.buffer
     target = _target(spec)
+    _send(protocol, ("ready",))
     while True:
         try:
             request = _receive(requests)

@@ -1,0 +1,265 @@
+"""The command line: outputs, exit codes (0 ok, 1 no result, 2 bad input) and error messages."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from demoplan.cli import main
+from demoplan.pddl import domain_to_pddl, problem_to_pddl
+from helpers import rearrangement
+
+SKELETON = """(define (domain cell)
+  (:requirements :strips :typing :negative-preconditions)
+  (:types block zone)
+  (:predicates (at ?b - block ?z - zone) (empty ?z - zone))
+  (:action moveObject :parameters (?obj - block ?from - zone ?to - zone)))
+"""
+PROBLEM = """(define (problem p1) (:domain cell)
+  (:objects r g - block A D M - zone)
+  (:init (at r D) (at g A) (empty M))
+  (:goal (and (at r M))))
+"""
+TRAJECTORY = """((:init (at r D) (at g A) (empty M))
+(operator: (moveObject r D M))
+(:state (at r M) (at g A) (empty D))
+(operator: (moveObject g A M))
+(:transition_status failure)
+(:state (at r M) (at g A) (empty D))
+(operator: (moveObject g A D))
+(:state (at r M) (at g D) (empty A))
+)
+"""
+
+
+def files(tmp_path: Path, n: int = 3) -> tuple[Path, Path]:
+    task = rearrangement(n)
+    domain, problem = tmp_path / "domain.pddl", tmp_path / "problem.pddl"
+    domain.write_text(domain_to_pddl(task.domain))
+    problem.write_text(problem_to_pddl(task.problem, task.domain))
+    return domain, problem
+
+
+def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_plan_prints_ipc_lines_and_says_it_validated(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    domain, problem = files(tmp_path)
+    code, out, err = run(["plan", str(domain), str(problem)], capsys)
+    assert code == 0 and err == ""
+    lines = out.splitlines()
+    assert all(line.startswith("(moveObject ") for line in lines[:-1]) and len(lines) == 5
+    assert lines[-1].startswith("; validated: 4 step(s) reach the goal (fast-downward")
+
+
+def test_plan_optimal_with_another_engine(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    domain, problem = files(tmp_path)
+    code, out, _ = run(
+        ["plan", str(domain), str(problem), "--planner", "pyperplan-opt", "--optimal"], capsys
+    )
+    assert code == 0 and "; validated: 4 step(s)" in out and "pyperplan-opt, optimal" in out
+
+
+def test_no_plan_exits_1_with_the_reason(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    domain, problem = files(tmp_path)
+    problem.write_text(problem.read_text().replace("(at b0 z1)", "(at b0 z1)\n    (at b1 z1)"))
+    code, out, err = run(["plan", str(domain), str(problem)], capsys)
+    assert code == 1 and out == ""
+    assert "no plan (unsolvable" in err and "not all of them together" in err
+
+
+def test_explain_says_what_is_unreachable(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    domain, problem = files(tmp_path)
+    code, out, _ = run(["explain", str(domain), str(problem)], capsys)
+    assert code == 0 and "There is a plan of 4 step(s); nothing to explain." in out
+    problem.write_text(problem.read_text().replace("(at b0 z1)", "(at b0 z1)\n    (held b2)"))
+    code, out, _ = run(["explain", str(domain), str(problem)], capsys)
+    assert code == 1
+    assert out.splitlines() == [
+        "'the b2 is held by the gripper' can never be made true:",
+        "  - no taught action makes anything 'held' true",
+    ]
+
+
+def test_learn_writes_a_domain_and_uses_failed_transitions(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "skeleton.pddl").write_text(SKELETON)
+    (tmp_path / "p1.pddl").write_text(PROBLEM)
+    (tmp_path / "p1.trajectory").write_text(TRAJECTORY)
+    out_file = tmp_path / "learned.pddl"
+    code, out, _ = run(
+        [
+            "learn",
+            str(tmp_path / "skeleton.pddl"),
+            str(tmp_path / "p1.trajectory"),
+            "-o",
+            str(out_file),
+        ],
+        capsys,
+    )
+    assert code == 0
+    assert "read 3 transition(s) (1 failed)" in out and "learned 1 action(s) (moveObject)" in out
+    learned = out_file.read_text()
+    assert "(not (at ?obj ?from))" in learned and "(empty ?to)" in learned
+    assert ":negative-preconditions" in learned
+
+
+def test_learning_nothing_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    skeleton = SKELETON.replace(
+        "(:action moveObject",
+        "(:action moveObject :parameters (?obj - block ?from - zone ?to - zone))\n  (:action other",
+    )
+    (tmp_path / "skeleton.pddl").write_text(SKELETON.replace("moveObject", "other"))
+    (tmp_path / "p1.pddl").write_text(PROBLEM)
+    (tmp_path / "p1.trajectory").write_text(TRAJECTORY)
+    assert skeleton
+    code, _, err = run(
+        [
+            "learn",
+            str(tmp_path / "skeleton.pddl"),
+            str(tmp_path / "p1.trajectory"),
+            "-o",
+            str(tmp_path / "out.pddl"),
+        ],
+        capsys,
+    )
+    assert code == 2 and "unknown action 'moveObject'" in err and "p1.trajectory:2" in err
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "expected"),
+    [
+        (
+            "(define (domain x)\n  (:requirements :strips)\n  (:predicates (p ?x)\n  (:action a :parameters (?x)))\n",
+            4,
+            "unexpected",
+        ),
+        (
+            "(define (domain x)\n  (:requirements :strips :conditional-effects)\n  (:predicates (p ?x)))\n",
+            2,
+            "requirement :conditional-effects is not supported",
+        ),
+        (
+            "(define (domain x)\n  (:requirements :strips)\n  (:predicates (p ?x))\n  (:action a :parameters (?x)\n   :precondition (or (p ?x) (p ?x)) :effect (p ?x)))\n",
+            5,
+            "needs :disjunctive-preconditions",
+        ),
+    ],
+)
+def test_malformed_domain_names_file_line_and_expectation(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, line: int, expected: str
+) -> None:
+    _, problem = files(tmp_path)
+    bad = tmp_path / "bad.pddl"
+    bad.write_text(text)
+    code, out, err = run(["plan", str(bad), str(problem)], capsys)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1, err
+    assert err.startswith(f"demoplan: error: {bad}:{line}: ") and expected in err
+
+
+def test_goal_with_unknown_object_lists_known_ones(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    domain, problem = files(tmp_path)
+    problem.write_text(problem.read_text().replace("(at b0 z1)", "(at b9 z1)"))
+    code, _, err = run(["plan", str(domain), str(problem)], capsys)
+    assert code == 2
+    line = next(i for i, t in enumerate(problem.read_text().splitlines(), 1) if "b9" in t)
+    assert f"{problem}:{line}: unknown object 'b9' in the goal; known: b0, b1, b2, z0" in err
+
+
+def test_goal_with_unknown_predicate_lists_known_ones(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    domain, problem = files(tmp_path)
+    problem.write_text(problem.read_text().replace("(at b0 z1)", "(on-top b0 z1)"))
+    code, _, err = run(["plan", str(domain), str(problem)], capsys)
+    assert (
+        code == 2
+        and "unknown predicate 'on-top' in the goal; known: at, clear, empty, held, on" in err
+    )
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "expected"),
+    [
+        (
+            "((:init (at r D) (at g A) (empty M))\n(operator: (moveObject r D M))\n",
+            1,
+            "never closed",
+        ),
+        (
+            "((:init (at r D) (at g A) (empty M))\n(operator: (moveObject r D M))\n(:state (at r M) (at q A))\n)",
+            3,
+            "unknown object 'q'",
+        ),
+        (
+            "((:init (at r D))\n(operator: (moveObject r D M))\n(operator: (moveObject r M D))\n(:state)\n)",
+            3,
+            "two actions in a row",
+        ),
+        ("((:init (at r D))\n(:bogus)\n)", 2, "expected (:init ...), (:state ...)"),
+        ("((:init (at r D))\n(operator: (moveObject r D))\n(:state)\n)", 2, "takes 3 argument(s)"),
+    ],
+)
+def test_malformed_trajectory_names_file_and_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, line: int, expected: str
+) -> None:
+    (tmp_path / "skeleton.pddl").write_text(SKELETON)
+    (tmp_path / "p1.pddl").write_text(PROBLEM)
+    traj = tmp_path / "p1.trajectory"
+    traj.write_text(text)
+    out_file = tmp_path / "learned.pddl"
+    out_file.write_text("previous result\n")
+    code, _, err = run(
+        ["learn", str(tmp_path / "skeleton.pddl"), str(traj), "-o", str(out_file)], capsys
+    )
+    assert code == 2 and err.count("\n") == 1, err
+    assert err.startswith(f"demoplan: error: {traj}:{line}: ") and expected in err
+    assert out_file.read_text() == "previous result\n"  # nothing saved is lost
+
+
+def test_missing_file_and_bad_arguments_exit_2_on_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, _, err = run(["plan", str(tmp_path / "none.pddl"), str(tmp_path / "p.pddl")], capsys)
+    assert code == 2 and "none.pddl: no such file" in err and err.count("\n") == 1
+    with pytest.raises(SystemExit) as exc:
+        main(["plan"])
+    assert exc.value.code == 2
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_console_script_runs_the_scenarios_without_a_traceback() -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "demoplan.cli", "scenarios"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "Scenario 4" in done.stdout and "Plan (3 step(s), validated)" in done.stdout
+    assert "Traceback" not in done.stderr
+    bad = subprocess.run(
+        [sys.executable, "-m", "demoplan.cli", "plan", "x.pddl", "y.pddl"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr and bad.stderr.count("\n") == 1
