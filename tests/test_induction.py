@@ -66,7 +66,7 @@ def test_conservative_policy_keeps_every_literal_that_held(vocab: Vocabulary) ->
 def test_conservative_without_negative_preconditions_learns_positive_only(
     vocab: Vocabulary,
 ) -> None:
-    op = learn_operator([move_demo()], vocab, negative_preconditions=False).operator
+    op = learn_operator([move_demo()], vocab, negative_preconditions=False, equality=False).operator
     assert all(lit.positive for lit in op.preconditions)
     assert strs(op.preconditions) == {
         "(at ?obj ?from)",
@@ -74,6 +74,20 @@ def test_conservative_without_negative_preconditions_learns_positive_only(
         "(red ?obj)",
         "(clear ?obj)",
     }
+
+
+def test_repeated_arguments_keep_delete_effects_that_are_re_added(vocab: Vocabulary) -> None:
+    moved = move_demo()
+    stay = Demonstration(
+        "moveObject",
+        ((("obj", RED)), ("from", "D"), ("to", "D")),
+        moved.objects,
+        moved.pre,
+        moved.pre,
+    )
+    op = learn_operator([moved, stay], vocab, equality=False).operator
+    assert Atom("at", ("?obj", "?from")) in op.delete
+    assert op.ground([RED, "D", "D"]).apply(moved.pre) == moved.pre
 
 
 def test_several_demonstrations_refine_by_intersection(vocab: Vocabulary) -> None:

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import pytest
 
-from demoplan.errors import PlannerTimeout, PlanningError
+from demoplan.errors import PlanningError
 from demoplan.induction import learn_operator
 from demoplan.planning import FastDownward, Outcome, Plan, Planner, make_planner, plan, validate
 from demoplan.study.paper import BLUE, RED, scene
@@ -92,8 +92,8 @@ def test_an_engine_that_ignores_timeouts_is_still_bounded() -> None:
     )
     engine = make_planner("pyperplan")
     try:
-        with pytest.raises(PlannerTimeout, match="did not finish within 0.5 s"):
-            plan(Task(task.domain, impossible), engine, timeout=0.5)
+        result = plan(Task(task.domain, impossible), engine, timeout=0.5)
+        assert result.outcome is Outcome.TIMEOUT and "did not finish within 0.5 s" in result.log
         # The killed helper is replaced on the next call.
         assert plan(rearrangement(2), engine, timeout=30).solved
     finally:
@@ -101,8 +101,7 @@ def test_an_engine_that_ignores_timeouts_is_still_bounded() -> None:
 
 
 def test_fast_downward_timeout_and_recovery(planner: Planner) -> None:
-    with pytest.raises(PlannerTimeout):
-        plan(rearrangement(30), planner, timeout=0.05)
+    assert plan(rearrangement(30), planner, timeout=0.05).outcome is Outcome.TIMEOUT
     assert plan(rearrangement(3), planner).solved
 
 

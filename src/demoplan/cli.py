@@ -13,9 +13,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from demoplan.errors import DemoplanError, PlannerTimeout
+from demoplan.errors import DemoplanError
 from demoplan.induction import POLICIES, Policy, learn_domain
-from demoplan.planning import DEFAULT_PLANNER, PLANNERS, Planner, make_planner, plan
+from demoplan.planning import DEFAULT_PLANNER, PLANNERS, Outcome, Planner, make_planner, plan
 from demoplan.world.cell import cell_vocabulary
 
 EXIT_OK, EXIT_NO_RESULT, EXIT_BAD_INPUT = 0, 1, 2
@@ -84,13 +84,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
     task = read_task(args.domain, args.problem, cell_vocabulary())
 
     def run(planner: Planner) -> int:
-        try:
-            result = plan(task, planner, optimal=args.optimal, timeout=args.timeout)
-        except PlannerTimeout as exc:
-            _err(f"no plan: {exc}")
-            return EXIT_NO_RESULT
+        result = plan(task, planner, optimal=args.optimal, timeout=args.timeout)
         if args.verbose and result.log:
             _err(result.log.rstrip())
+        if result.outcome is Outcome.TIMEOUT:
+            _err(f"no plan within {args.timeout:g} s ({result.planner}); try a larger --timeout")
+            return EXIT_NO_RESULT
         if not result.solved:
             _err(f"no plan ({result.outcome.value}, {result.planner}, {result.seconds:.2f} s)")
             for line in explain(task).lines():
@@ -116,6 +115,8 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
     def run(planner: Planner) -> int:
         result = plan(task, planner, timeout=args.timeout)
+        if result.outcome is Outcome.TIMEOUT:
+            print(f"The planner found no plan within {args.timeout:g} s; the reachability check:")
         if result.solved:
             assert result.plan is not None
             print(f"There is a plan of {len(result.plan)} step(s); nothing to explain.")

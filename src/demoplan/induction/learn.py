@@ -112,7 +112,7 @@ def learn_operator(
 
     preconditions = _preconditions(table, policy, focus, negative_preconditions)
     add = frozenset(a for a, e in table.items() if e.always_added and _about(a, focus))
-    delete = frozenset(a for a, e in table.items() if e.always_deleted and _about(a, focus))
+    delete = _deletes(table, add, successes, bindings, focus)
     operator = Operator(action, tuple(op_params), frozenset(preconditions), add, delete)
 
     notes += _unexplained_changes(operator, successes, bindings, focus)
@@ -194,10 +194,31 @@ def _preconditions(
             pre.add(Literal(atom, True))
         elif ev.held_before == 0 and (negative or atom.predicate == EQUALITY):
             pre.add(Literal(atom, False))
-    if policy is Policy.CONSERVATIVE and not negative:
-        # Without negative preconditions, "?x differs from ?y" cannot be written either.
-        pre = {lit for lit in pre if lit.positive}
     return pre
+
+
+def _deletes(
+    table: Mapping[Atom, AtomEvidence],
+    add: frozenset[Atom],
+    demos: Sequence[Demonstration],
+    bindings: Sequence[Mapping[str, str]],
+    focus: str | None,
+) -> frozenset[Atom]:
+    """Atoms deleted by at least one demonstration and false after every other one — unless an
+    add effect grounds to the same atom there (PDDL applies adds last, so the add wins). With
+    repeated arguments, `(move room1 room1)` deletes and re-adds `(at-robby room1)`."""
+    deletes = set()
+    for atom, ev in table.items():
+        if atom.predicate == EQUALITY or not ev.deleted or not _about(atom, focus):
+            continue
+        consistent = True
+        for demo, binding in zip(demos, bindings, strict=True):
+            ground = atom.substitute(binding)
+            re_added = any(a.substitute(binding) == ground for a in add)
+            consistent = consistent and (ground not in demo.post or re_added)
+        if consistent:
+            deletes.add(atom)
+    return frozenset(deletes)
 
 
 def _unexplained_changes(

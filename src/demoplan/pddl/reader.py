@@ -8,7 +8,10 @@ fragment are refused by name, on the line they appear.
 from __future__ import annotations
 
 import re
+import sys
 from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -32,45 +35,14 @@ T = TypeVar("T")
 def read_domain(path: str | Path, language: Vocabulary | None = None) -> Domain:
     """Read a domain file. `language` supplies sentence templates and type phrases for
     predicates and types of the same name and signature (e.g. the work cell's)."""
-    from pddl.parser.domain import DomainParser
-
     path = Path(path)
-    text = _read_text(path)
-    body = with_empty_action_bodies(text, path)
-    parsed = _parse(lambda: DomainParser()(body), path, text)
-    return _convert(lambda: _domain(parsed, language), path, text)
-
-
-def with_empty_action_bodies(text: str, path: str | Path) -> str:
-    """Give parameter-only actions (learning skeletons) an empty precondition and effect.
-
-    Skeletons declare actions with `:parameters` only; the `pddl` parser needs a body. Offsets
-    are kept line-for-line, so errors still point at the user's lines."""
-    try:
-        exprs = parse_sexprs(text, path)
-    except InputError:
-        return text  # let the PDDL parser report the syntax error with its expectations
-    inserts = []
-    for expr in exprs:
-        if not isinstance(expr, SList):
-            continue
-        for item in expr.items:
-            if isinstance(item, SList) and item.head() == ":action":
-                words = {x.text.lower() for x in item.items if isinstance(x, Symbol)}
-                if not words & {":precondition", ":effect"}:
-                    inserts.append(item.end)
-    for offset in sorted(inserts, reverse=True):
-        text = text[:offset] + " :precondition (and) :effect (and)" + text[offset:]
-    return text
+    return _read_domain(_read_text(path), path, language)
 
 
 def read_problem(path: str | Path, domain: Domain) -> Problem:
-    from pddl.parser.problem import ProblemParser
-
     path = Path(path)
     text = _read_text(path)
-    parsed = _parse(lambda: ProblemParser()(text), path, text)
-    problem = _convert(lambda: _problem(parsed), path, text)
+    problem = _read_problem(text, path)
     if problem.domain.lower() != domain.name.lower():
         line = _line_of(text, problem.domain)
         raise InputError(
@@ -81,17 +53,94 @@ def read_problem(path: str | Path, domain: Domain) -> Problem:
 
 def read_domain_text(text: str, name: str = "<domain>") -> Domain:
     """Parse domain text (writes nothing to disk): used by round-trip checks."""
-    from pddl.parser.domain import DomainParser
-
-    parsed = _parse(lambda: DomainParser()(with_empty_action_bodies(text, name)), Path(name), text)
-    return _convert(lambda: _domain(parsed, None), Path(name), text)
+    return _read_domain(text, Path(name), None)
 
 
 def read_problem_text(text: str, name: str = "<problem>") -> Problem:
-    from pddl.parser.problem import ProblemParser
+    return _read_problem(text, Path(name))
 
-    parsed = _parse(lambda: ProblemParser()(text), Path(name), text)
-    return _convert(lambda: _problem(parsed), Path(name), text)
+
+def _read_domain(text: str, path: Path, language: Vocabulary | None) -> Domain:
+    from pddl.parser.domain import DomainTransformer
+
+    body, order = _skeleton_bodies_and_order(text, path)
+    tree = _parse(lambda: _grammar("domain").parse(body), path, text)
+    parsed = _parse(lambda: DomainTransformer().transform(tree), path, text)
+    return _convert(lambda: _domain(parsed, language, order), path, text)
+
+
+def _read_problem(text: str, path: Path) -> Problem:
+    from pddl.parser.problem import ProblemTransformer
+
+    tree = _parse(lambda: _grammar("problem").parse(text), path, text)
+    parsed = _parse(lambda: ProblemTransformer().transform(tree), path, text)
+    return _convert(lambda: _problem(parsed), path, text)
+
+
+@cache
+def _grammar(start: str) -> Any:
+    """The `pddl` package's grammar, compiled once. Its transformers keep state between parses
+    (declared constants, requirements), so each parse gets a fresh one."""
+    from lark import Lark
+    from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY
+
+    return Lark(
+        GRAMMAR_FILE.read_text(), parser="lalr", import_paths=[PARSERS_DIRECTORY], start=start
+    )
+
+
+@dataclass(frozen=True)
+class _SourceOrder:
+    """The order predicates and actions appear in the file (the parser returns sets)."""
+
+    predicates: tuple[str, ...] = ()
+    actions: tuple[str, ...] = ()
+
+    def rank(self, names: tuple[str, ...], name: str) -> int:
+        lowered = [n.lower() for n in names]
+        return lowered.index(name.lower()) if name.lower() in lowered else len(lowered)
+
+
+def _skeleton_bodies_and_order(text: str, path: Path) -> tuple[str, _SourceOrder]:
+    """Give actions without `:precondition` or `:effect` (learning skeletons declare only
+    `:parameters`) an empty one, which the parser needs, and note the source order.
+
+    Insertions stay on the lines they are made on, so errors still point at the user's lines."""
+    try:
+        exprs = parse_sexprs(text, path)
+    except InputError:
+        return text, _SourceOrder()  # the PDDL parser reports it, with what it expected
+    inserts: list[tuple[int, int, str]] = []
+    predicates: list[str] = []
+    actions: list[str] = []
+    for expr in exprs:
+        for item in expr.items if isinstance(expr, SList) else ():
+            if not isinstance(item, SList):
+                continue
+            if item.head() == ":predicates":
+                predicates += [p.head() for p in item.items[1:] if isinstance(p, SList)]
+            if item.head() != ":action":
+                continue
+            words = [x.text.lower() if isinstance(x, Symbol) else "" for x in item.items]
+            if len(words) > 1:
+                actions.append(words[1])
+            if ":precondition" not in words:
+                at = _after_parameters(item, words)
+                inserts.append((at, 0, " :precondition (and)"))
+            if ":effect" not in words:
+                inserts.append((item.end, 1, " :effect (and)"))
+    # From the end backwards, so earlier offsets stay valid; at one offset the effect goes last.
+    for offset, _, insert in sorted(inserts, reverse=True):
+        text = text[:offset] + insert + text[offset:]
+    return text, _SourceOrder(tuple(predicates), tuple(actions))
+
+
+def _after_parameters(action: SList, words: list[str]) -> int:
+    if ":parameters" in words:
+        i = words.index(":parameters") + 1
+        if i < len(action.items) and isinstance(action.items[i], SList):
+            return action.items[i].end + 1  # type: ignore[union-attr]
+    return action.end
 
 
 class _Unsupported(Exception):
@@ -112,30 +161,44 @@ def _read_text(path: Path) -> str:
 
 def _parse(parse: Callable[[], T], path: Path, text: str) -> T:
     import lark
-    from pddl.exceptions import PDDLError
 
+    limit = getattr(sys, "tracebacklimit", None)
     try:
         return parse()
     except lark.exceptions.UnexpectedInput as exc:
         raise InputError(path, exc.line if exc.line > 0 else None, _expected(exc, text)) from None
     except lark.exceptions.VisitError as exc:
-        inner = exc.orig_exc
-        raise InputError(path, _line_of(text, str(inner)), _clean(str(inner))) from None
-    except PDDLError as exc:
-        message = str(exc)
-        missing = re.search(r":([\w-]+) not found", message)
-        if missing and missing.group(1) in _CONSTRUCTS:
-            keyword = _CONSTRUCTS[missing.group(1)]
-            line = _line_of_construct(text, keyword)
-            raise InputError(
-                path,
-                line,
-                f"'({keyword} ...)' needs :{missing.group(1)}, which demoplan does not support; "
-                "use a conjunction of literals",
-            ) from None
-        raise InputError(path, _line_of(text, message), _clean(message)) from None
-    except (ValueError, TypeError, AssertionError, KeyError) as exc:
-        raise InputError(path, _line_of(text, str(exc)), _clean(str(exc))) from None
+        raise _semantic_error(exc.orig_exc, path, text) from None
+    except (ValueError, TypeError, AssertionError, KeyError, AttributeError) as exc:
+        raise _semantic_error(exc, path, text) from None
+    except Exception as exc:
+        from pddl.exceptions import PDDLError
+
+        if isinstance(exc, PDDLError):
+            raise _semantic_error(exc, path, text) from None
+        raise
+    finally:
+        # The `pddl` package lowers the traceback limit while parsing and may not restore it.
+        if limit is None:
+            if hasattr(sys, "tracebacklimit"):
+                del sys.tracebacklimit
+        else:
+            sys.tracebacklimit = limit
+
+
+def _semantic_error(exc: BaseException, path: Path, text: str) -> InputError:
+    """A parse that failed on meaning, not syntax: find the line the message points at."""
+    message = str(exc)
+    missing = re.search(r":([\w-]+) not found", message)
+    if missing and missing.group(1) in _CONSTRUCTS:
+        keyword = _CONSTRUCTS[missing.group(1)]
+        return InputError(
+            path,
+            _line_of_construct(text, keyword),
+            f"'({keyword} ...)' needs :{missing.group(1)}, which demoplan does not support; "
+            "use a conjunction of literals",
+        )
+    return InputError(path, _line_of(text, message), _clean(message))
 
 
 def _convert(convert: Callable[[], T], path: Path, text: str) -> T:
@@ -169,7 +232,9 @@ def _expected(exc: Any, text: str) -> str:
     names = [_token_name(e) for e in expected][:8]
     token = getattr(exc, "token", None)
     if token is not None and getattr(token, "type", "") == "$END":
-        found = "the end of the file"
+        return "unexpected end of file" + (
+            f"; expected {' or '.join(_token_name(e) for e in expected[:8])}" if expected else ""
+        )
     elif token is not None:
         found = f"'{token}'"
     else:
@@ -211,7 +276,7 @@ def _tag(type_tags: Iterable[str]) -> str:
     return tags[0] if tags else ROOT_TYPE
 
 
-def _domain(parsed: Any, language: Vocabulary | None) -> Domain:
+def _domain(parsed: Any, language: Vocabulary | None, order: _SourceOrder) -> Domain:
     allowed = {"strips", "typing", "negative-preconditions", "equality"}
     reqs = {str(r).lstrip(":") for r in parsed.requirements}
     extra = sorted(reqs - allowed)
@@ -235,7 +300,7 @@ def _domain(parsed: Any, language: Vocabulary | None) -> Domain:
             else TypeDef(str(name), parent_name)
         )
     predicates = []
-    for p in parsed.predicates:
+    for p in sorted(parsed.predicates, key=lambda p: order.rank(order.predicates, str(p.name))):
         params = tuple(Param(str(t.name), _tag(t.type_tags)) for t in p.terms)
         known_p = language.predicates.get(str(p.name)) if language else None
         if known_p and [x.type for x in known_p.params] == [x.type for x in params]:
@@ -245,13 +310,8 @@ def _domain(parsed: Any, language: Vocabulary | None) -> Domain:
     vocab = Vocabulary.of(types, predicates)
     constants = {str(c.name): _tag(c.type_tags) for c in parsed.constants}
     operators = tuple(_action(a) for a in parsed.actions)
-    order = {name: i for i, name in enumerate(_action_order(parsed))}
-    operators = tuple(sorted(operators, key=lambda o: order.get(o.name, 0)))
+    operators = tuple(sorted(operators, key=lambda o: order.rank(order.actions, o.name)))
     return Domain(str(parsed.name), vocab, operators, constants, frozenset(reqs))
-
-
-def _action_order(parsed: Any) -> list[str]:
-    return [str(a.name) for a in parsed.actions]
 
 
 def _action(action: Any) -> Operator:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from demoplan.errors import ModelError, PlanningError
+from demoplan.errors import ModelError, PlannerTimeout, PlanningError
 from demoplan.pddl.writer import domain_to_pddl, problem_to_pddl
 from demoplan.planning.base import Outcome, Plan, Planner, PlanResult, RawPlan, Step
 from demoplan.planning.fast_downward import FastDownward
@@ -33,14 +33,20 @@ def plan(
     optimal: bool = False,
     timeout: float | None = None,
 ) -> PlanResult:
-    """Solve the task; a returned plan has been replayed on the model and reaches the goal."""
+    """Solve the task; a returned plan has been replayed on the model and reaches the goal.
+
+    A timeout is an outcome (`Outcome.TIMEOUT`), not an exception."""
     start = time.perf_counter()
-    raw = planner.solve(
-        domain_to_pddl(task.domain, task.problem),
-        problem_to_pddl(task.problem, task.domain),
-        optimal=optimal,
-        timeout=timeout,
-    )
+    try:
+        raw = planner.solve(
+            domain_to_pddl(task.domain, task.problem),
+            problem_to_pddl(task.problem, task.domain),
+            optimal=optimal,
+            timeout=timeout,
+        )
+    except PlannerTimeout as exc:
+        # However the bound was hit (helper killed, search stopped), the caller sees one outcome.
+        raw = RawPlan(Outcome.TIMEOUT, (), str(exc))
     seconds = time.perf_counter() - start
     if raw.outcome is not Outcome.SOLVED:
         return PlanResult(raw.outcome, None, planner.name, seconds, False, optimal, raw.log)

@@ -1,0 +1,15 @@
+; Blocks world skeleton: the vocabulary and each action's parameters, nothing else.
+(define (domain blocksworld)
+  (:requirements :strips :typing)
+  (:types block)
+  (:predicates
+    (on ?x - block ?y - block)
+    (ontable ?x - block)
+    (clear ?x - block)
+    (handempty)
+    (holding ?x - block))
+  (:action pick-up :parameters (?x - block))
+  (:action put-down :parameters (?x - block))
+  (:action stack :parameters (?x - block ?y - block))
+  (:action unstack :parameters (?x - block ?y - block))
+)

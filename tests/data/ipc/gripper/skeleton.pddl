@@ -1,0 +1,15 @@
+; Gripper skeleton: the vocabulary and each action's parameters, nothing else.
+(define (domain gripper)
+  (:requirements :strips)
+  (:predicates
+    (room ?r)
+    (ball ?b)
+    (gripper ?g)
+    (at-robby ?r)
+    (at ?b ?r)
+    (free ?g)
+    (carry ?o ?g))
+  (:action move :parameters (?from ?to))
+  (:action pick :parameters (?obj ?room ?gripper))
+  (:action drop :parameters (?obj ?room ?gripper))
+)

@@ -1,0 +1,17 @@
+; Towers of Hanoi (IPC 1998 style, untyped): pegs and discs are both objects;
+; (smaller ?x ?y) says ?y is smaller than ?x, and every peg is larger than every disc.
+(define (domain hanoi)
+  (:requirements :strips)
+  (:predicates
+    (clear ?x)
+    (on ?x ?y)
+    (smaller ?x ?y))
+
+  (:action move
+    :parameters (?disc ?from ?to)
+    :precondition (and (smaller ?to ?disc) (on ?disc ?from) (clear ?disc) (clear ?to))
+    :effect (and (clear ?from)
+                 (on ?disc ?to)
+                 (not (on ?disc ?from))
+                 (not (clear ?to))))
+)
