@@ -23,7 +23,9 @@ from demoplan.induction import (
     Lift,
     Policy,
     learn_operator,
+    proposals,
 )
+from demoplan.induction.evidence import Support
 from demoplan.pddl.writer import operator_to_pddl
 from demoplan.planning import Planner, PlanResult, plan
 from demoplan.world import Atom, Domain, Operator, Problem, State, Task, Vocabulary
@@ -158,6 +160,7 @@ class PaperStudy:
         if outcome == "success":
             record.outcome = outcome
             return record
+        self._offer_vocabulary()
         fixes = self._fixes(record)
         self._apply(fixes, record)
         task = self._task("s3", blocks, ("A", "D"), goal=[("at", RED, "A")])
@@ -285,6 +288,18 @@ class PaperStudy:
         reached = task.goal_reached(state)
         self.say(f"  Executed; the goal is {'reached' if reached else 'NOT reached'}.")
         return "success" if reached else "goal not reached"
+
+    def _offer_vocabulary(self) -> None:
+        """The pre-defined conditions the paper's users asked for: every literal over the
+        operator's terms that held in all demonstrations and the model does not use yet."""
+        offered = [
+            p
+            for p in proposals(self.operator, self.demos, self.vocabulary, self.constants)
+            if p.support is Support.ALL and not p.used_as
+        ]
+        self.say("  Conditions that held in every demonstration and the model does not use:")
+        for p in offered:
+            self.say(f"    - {p.sentence}")
 
     def _fixes(self, record: ScenarioRecord) -> list[Edit]:
         """The fix the paper's users converged on: the top missing precondition, and the
