@@ -265,7 +265,9 @@ def test_console_script_runs_the_scenarios_without_a_traceback() -> None:
     assert bad.returncode == 2 and "Traceback" not in bad.stderr and bad.stderr.count("\n") == 1
 
 
-def test_a_timeout_is_no_plan_with_advice(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_timeout_is_no_plan_with_advice(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     domain, problem = files(tmp_path, 30)
     code, out, err = run(["plan", str(domain), str(problem), "--timeout", "0.05"], capsys)
     assert code == 1 and out == ""

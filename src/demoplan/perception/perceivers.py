@@ -1,0 +1,167 @@
+"""Two perceivers producing the same `State`: one reads the simulator's block poses (the ground
+truth), the other reads a camera image and its depth, as a real cell would.
+
+Camera perception, step by step:
+1. render RGB and depth from the perception camera (MuJoCo, offscreen);
+2. back-project every pixel through the camera model (position, orientation, field of view) to a
+   point in the robot frame, and keep the points above the table top;
+3. segment block colours with OpenCV in HSV: saturated, bright pixels, each classified by the
+   nearest palette hue, cleaned by a morphological opening, largest connected part per colour;
+4. per block: top height = the high end of its points' heights, centre = median of its topmost
+   points; then `observe.to_state` assigns levels, stacks, zones and held blocks.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Protocol
+
+import cv2
+import numpy as np
+
+from demoplan.perception.observe import Observation, to_state
+from demoplan.robots.sim import SimulatedCell
+from demoplan.scene.model import COLOURS, Scene
+from demoplan.world.model import State
+
+
+class Perceiver(Protocol):
+    def perceive(self) -> State: ...
+
+
+class PosePerceiver:
+    """The state as the simulator knows it."""
+
+    def __init__(self, cell: SimulatedCell) -> None:
+        self.cell = cell
+
+    def observations(self) -> list[Observation]:
+        scene = self.cell.scene
+        poses = self.cell.block_poses()
+        result = []
+        for block in scene.blocks:
+            position, _ = poses[block.name]
+            top = position[2] + block.size / 2 - scene.table.height
+            result.append(
+                Observation(block.name, block.colour, position[0], position[1], top, block.size)
+            )
+        return result
+
+    def perceive(self) -> State:
+        return to_state(self.observations(), self.cell.scene)
+
+
+def _palette_hues() -> dict[str, float]:
+    hues = {}
+    for colour, rgb in COLOURS.items():
+        pixel = np.round(np.array([[rgb]]) * 255).astype(np.uint8)
+        hues[colour] = float(cv2.cvtColor(pixel, cv2.COLOR_RGB2HSV)[0, 0, 0])
+    return hues
+
+
+PALETTE_HUES = _palette_hues()
+
+
+@dataclass
+class CameraTiming:
+    render: float = 0.0
+    process: float = 0.0
+    frames: int = 0
+
+
+class CameraPerceiver:
+    """The state read from the perception camera's RGB and depth images."""
+
+    #: Saturation and value (0-255) a pixel needs to count as a block colour.
+    MIN_SATURATION = 110
+    MIN_VALUE = 50
+    MIN_PIXELS = 12
+
+    def __init__(self, cell: SimulatedCell, camera: str | None = None) -> None:
+        self.cell = cell
+        self.camera = camera or cell.scene.perception_camera
+        self.timing = CameraTiming()
+        self._rays: np.ndarray | None = None
+
+    def perceive(self) -> State:
+        return to_state(self.observations(), self.cell.scene)
+
+    def observations(self) -> list[Observation]:
+        started = time.perf_counter()
+        rgb, depth = self.cell.render(self.camera, depth=True)
+        rendered = time.perf_counter()
+        assert depth is not None
+        result = self.read(rgb, depth)
+        self.timing.render += rendered - started
+        self.timing.process += time.perf_counter() - rendered
+        self.timing.frames += 1
+        return result
+
+    def read(self, rgb: np.ndarray, depth: np.ndarray) -> list[Observation]:
+        """Blocks in one RGB-D frame (the work the camera perceiver does per frame)."""
+        scene = self.cell.scene
+        points = self._points(depth)
+        height = points[..., 2] - scene.table.height
+        on_table = _over_table(points, scene) & (height > 0.004) & (height < 0.6)
+        hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
+        colourful = (hsv[..., 1] >= self.MIN_SATURATION) & (hsv[..., 2] >= self.MIN_VALUE)
+        candidates = colourful & on_table
+        hue = hsv[..., 0].astype(np.float32)
+        names = list(PALETTE_HUES)
+        distance = np.stack([_hue_distance(hue, PALETTE_HUES[n]) for n in names])
+        nearest = np.argmin(distance, axis=0)
+        kernel = np.ones((3, 3), np.uint8)
+        sizes = {b.colour: b.size for b in scene.blocks}
+        observations = []
+        for index, colour in enumerate(names):
+            mask = (candidates & (nearest == index)).astype(np.uint8)
+            if mask.sum() < self.MIN_PIXELS:
+                continue
+            mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
+            count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            if count < 2:
+                continue
+            largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+            if stats[largest, cv2.CC_STAT_AREA] < self.MIN_PIXELS:
+                continue
+            blob = points[labels == largest]
+            heights = blob[:, 2] - scene.table.height
+            top = float(np.percentile(heights, 95))
+            upper = blob[heights > top - 0.008]
+            observations.append(
+                Observation(
+                    f"{colour}_block",
+                    colour,
+                    float(np.median(upper[:, 0])),
+                    float(np.median(upper[:, 1])),
+                    top,
+                    sizes.get(colour, 0.045),
+                )
+            )
+        return observations
+
+    def _points(self, depth: np.ndarray) -> np.ndarray:
+        """Every pixel's point in the robot frame (H, W, 3), from depth along the optical axis."""
+        position, rotation, fovy = self.cell.camera_model(self.camera)
+        h, w = depth.shape
+        if self._rays is None or self._rays.shape[:2] != (h, w):
+            focal = (h / 2) / np.tan(np.deg2rad(fovy) / 2)
+            u = (np.arange(w) + 0.5 - w / 2) / focal
+            v = -(np.arange(h) + 0.5 - h / 2) / focal
+            uu, vv = np.meshgrid(u, v)
+            self._rays = np.stack([uu, vv, -np.ones_like(uu)], axis=-1)
+        camera_frame = self._rays * depth[..., None]
+        return np.asarray(position + camera_frame @ rotation.T)
+
+
+def _hue_distance(hue: np.ndarray, centre: float) -> np.ndarray:
+    difference = np.abs(hue - centre)
+    return np.minimum(difference, 180.0 - difference)  # OpenCV hue wraps at 180
+
+
+def _over_table(points: np.ndarray, scene: Scene, margin: float = 0.1) -> np.ndarray:
+    (cx, cy), (hx, hy) = scene.table.center, scene.table.half_size
+    return (np.abs(points[..., 0] - cx) <= hx + margin) & (
+        np.abs(points[..., 1] - cy) <= hy + margin
+    )

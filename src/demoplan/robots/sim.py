@@ -1,0 +1,374 @@
+"""The simulated work cell: MuJoCo physics, mink inverse kinematics at 50 Hz, position servos,
+suction by weld, offscreen cameras. Implements `Robot`.
+
+Every colour of the palette has a block in the model; blocks a scene does not use wait on a
+shelf behind the robot, so switching scenes with the same zones needs no rebuild.
+"""
+
+from __future__ import annotations
+
+import os
+import time as wallclock
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from demoplan.errors import ModelError
+from demoplan.robots.base import Listener, MotionFailed, Pose, UnreachableTarget, Workspace
+from demoplan.scene.model import COLOURS, REACHABLE_X, REACHABLE_Y, Scene
+
+if TYPE_CHECKING:
+    import mink
+
+CONTROL_DT = 0.02
+GRASP_YAW = np.deg2rad(135.0)
+#: Where the cup waits between tasks: high, and beside the table so cameras see the zones.
+PARK = np.array([0.45, -0.88, 1.05])
+SHELF = np.array([-0.55, 0.0])
+
+
+def top_down(yaw: float = GRASP_YAW) -> np.ndarray:
+    """A rotation whose z axis points straight down."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
+
+
+@dataclass
+class Timing:
+    """Where wall time went, for the real-time factor."""
+
+    physics: float = 0.0
+    ik: float = 0.0
+    render: float = 0.0
+    simulated: float = 0.0
+    frames: int = 0
+    solves: int = 0
+    extra: dict[str, float] = field(default_factory=dict)
+
+
+class SimulatedCell:
+    """The Baxter work cell in MuJoCo. `connect()` builds it; `with SimulatedCell(scene):`."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.timing = Timing()
+        self.held: str | None = None
+        self._listeners: list[Listener] = []
+        self._renderers: dict[tuple[int, int], object] = {}
+        self._connected = False
+        table = scene.table.height
+        self.workspace = Workspace(
+            (REACHABLE_X[0] - 0.12, REACHABLE_Y[0] - 0.08, table + 0.0),
+            (REACHABLE_X[1] + 0.04, REACHABLE_Y[1] + 0.06, table + 0.45),
+        )
+
+    # -- lifecycle -----------------------------------------------------------------------
+
+    def connect(self) -> SimulatedCell:
+        import mink
+        import mujoco
+
+        from demoplan.robots import baxter
+
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        spec = baxter.cell_spec(self.scene)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._arm_q = baxter.joint_addresses(m, baxter.RIGHT_JOINTS)
+        self._arm_v = np.array([m.joint(j).dofadr[0] for j in baxter.RIGHT_JOINTS])
+        self._left_q = baxter.joint_addresses(m, baxter.LEFT_JOINTS)
+        self._arm_servo = np.array([m.actuator(f"{j}_servo").id for j in baxter.RIGHT_JOINTS])
+        self._left_servo = np.array([m.actuator(f"{j}_servo").id for j in baxter.LEFT_JOINTS])
+        self._site = m.site(baxter.SUCTION_SITE).id
+        self._cup = m.body("suction_cup").id
+        self._blocks = {f"{c}_block": m.body(baxter.block_body(f"{c}_block")).id for c in COLOURS}
+        self._free = {
+            name: m.joint(f"{baxter.block_body(name)}_free").qposadr[0] for name in self._blocks
+        }
+        self._welds = {name: m.equality(baxter.weld_name(name)).id for name in self._blocks}
+        self._substeps = round(CONTROL_DT / m.opt.timestep)
+        self._torque = m.actuator_forcerange[self._arm_servo, 1]
+
+        ik = baxter.ik_model()
+        self._ik = mink.Configuration(ik)
+        self._ik_site = ik.site(baxter.SUCTION_SITE).id
+        self._frame = mink.FrameTask(
+            baxter.SUCTION_SITE, "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3
+        )
+        self._posture = mink.PostureTask(ik, cost=1e-2)
+        speed = {j: (3.0 if "_w" in j else 1.5) for j in baxter.RIGHT_JOINTS}
+        self._limits = [mink.ConfigurationLimit(ik), mink.VelocityLimit(ik, speed)]
+        self._connected = True
+        self.reset(self.scene)
+        return self
+
+    def close(self) -> None:
+        for renderer in self._renderers.values():
+            renderer.close()  # type: ignore[attr-defined]
+        self._renderers.clear()
+        self._connected = False
+
+    def __enter__(self) -> SimulatedCell:
+        return self.connect() if not self._connected else self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    # -- state ---------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def reset(self, scene: Scene) -> None:
+        """Arm ready, suction off, the scene's blocks on their zones (others on the shelf)."""
+        import mujoco
+
+        from demoplan.robots import baxter
+
+        if scene.zones != self.scene.zones or scene.table != self.scene.table:
+            raise ModelError(
+                "this cell was built for another table and zones; build a new SimulatedCell "
+                "for this layout"
+            )
+        self.scene = scene
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self._arm_q] = baxter.RIGHT_READY
+        d.qpos[self._left_q] = baxter.LEFT_TUCKED
+        d.ctrl[self._arm_servo] = baxter.RIGHT_READY
+        d.ctrl[self._left_servo] = baxter.LEFT_TUCKED
+        d.eq_active[:] = 0
+        self.held = None
+        shelf = 0
+        for name in self._blocks:
+            adr = self._free[name]
+            used = any(b.name == name for b in scene.blocks)
+            # Blocks the scene does not use wait, invisible, on the shelf.
+            m.geom_rgba[m.geom(baxter.block_body(name)).id, 3] = 1.0 if used else 0.0
+            if used:
+                block = scene.block(name)
+                zone = scene.support_of(block)
+                z = scene.table.height + (scene.level_of(block) - 0.5) * block.size
+                d.qpos[adr : adr + 3] = [zone.x, zone.y, z]
+            else:
+                d.qpos[adr : adr + 3] = [SHELF[0], SHELF[1] + 0.1 * shelf - 0.25, 0.03]
+                shelf += 1
+            d.qpos[adr + 3 : adr + 7] = [1, 0, 0, 0]
+        mujoco.mj_forward(m, d)
+        self._ik.update(d.qpos[self._arm_q].copy())
+        self._posture.set_target(np.array(baxter.RIGHT_READY))
+        self.target = d.site_xpos[self._site].copy()
+        self._frame.set_target(self._se3(self.target))
+        self.advance(0.2)  # let blocks settle on their supports
+
+    def joint_positions(self) -> np.ndarray:
+        return np.array(self.data.qpos[self._arm_q])
+
+    def ee_pose(self) -> Pose:
+        return Pose(
+            self.data.site_xpos[self._site].copy(),
+            self.data.site_xmat[self._site].reshape(3, 3).copy(),
+        )
+
+    def block_poses(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Positions and orientations (quaternions) of the scene's blocks: the ground truth."""
+        names = {b.name for b in self.scene.blocks}
+        return {
+            name: (self.data.xpos[body].copy(), self.data.xquat[body].copy())
+            for name, body in self._blocks.items()
+            if name in names
+        }
+
+    # -- control -------------------------------------------------------------------------
+
+    def add_listener(self, listener: Listener) -> None:
+        self._listeners.append(listener)
+
+    def remove_listener(self, listener: Listener) -> None:
+        self._listeners.remove(listener)
+
+    def set_ee_target(self, position: np.ndarray) -> None:
+        position = np.asarray(position, dtype=float)
+        self.workspace.check(position)
+        self.target = position
+        self._frame.set_target(self._se3(position))
+
+    def advance(self, seconds: float) -> None:
+        for _ in range(max(1, round(seconds / CONTROL_DT))):
+            self._tick()
+
+    def move_ee(self, position: np.ndarray, speed: float = 0.25) -> None:
+        """Straight line with smooth start and stop; raises `UnreachableTarget` when the arm's
+        kinematics converge short of the goal and `MotionFailed` when it is held back."""
+        goal = np.asarray(position, dtype=float)
+        self.workspace.check(goal)
+        start = self.target.copy()
+        duration = float(np.linalg.norm(goal - start)) / speed
+        t0 = self.time
+        stalled_since: float | None = None
+        previous = self.ee_pose().position
+        while True:
+            elapsed = self.time - t0
+            s = min(1.0, elapsed / duration) if duration > 0 else 1.0
+            self.set_ee_target(start + (s * s * (3 - 2 * s)) * (goal - start))
+            self._tick()
+            here = self.ee_pose().position
+            commanded = self._ik.data.site_xpos[self._ik_site]
+            residual = float(np.linalg.norm(commanded - goal))
+            lag = float(np.linalg.norm(here - commanded))
+            moving = float(np.linalg.norm(here - previous)) / CONTROL_DT
+            previous = here
+            forces = np.abs(self.data.actuator_force[self._arm_servo])
+            saturated = bool(np.any(forces >= 0.99 * self._torque))
+            if (lag > 0.01 and moving < 0.01) or (saturated and lag > 0.005):
+                stalled_since = self.time if stalled_since is None else stalled_since
+                if self.time - stalled_since > 0.5:
+                    raise MotionFailed(
+                        f"the arm is stuck {lag * 1000:.0f} mm from where it should be on the way "
+                        f"to ({goal[0]:.3f}, {goal[1]:.3f}, {goal[2]:.3f}): a collision or a "
+                        "joint at its torque limit"
+                    )
+            else:
+                stalled_since = None
+            if elapsed >= duration:
+                settled = float(np.abs(self.data.qvel[self._arm_v]).max()) < 0.02
+                if residual < 0.002 and lag < 0.002 and settled:
+                    return
+                if residual > 0.002 and elapsed > duration + 1.0:
+                    raise UnreachableTarget(
+                        f"the arm cannot reach ({goal[0]:.3f}, {goal[1]:.3f}, {goal[2]:.3f}) with "
+                        f"the cup pointing down: it stops {residual * 1000:.0f} mm short"
+                    )
+                if elapsed > duration + 6.0:
+                    raise MotionFailed(f"the arm did not settle at {goal.round(3).tolist()}")
+
+    def park(self) -> None:
+        """Lift, then wait beside the table, out of the cameras' view of the zones."""
+        up = self.target.copy()
+        up[2] = max(up[2], self.scene.table.height + 0.2)
+        self.move_ee(up, speed=0.3)
+        self.move_ee(PARK, speed=0.4)
+
+    @property
+    def suction(self) -> bool:
+        return self.held is not None or self._suction_on
+
+    _suction_on = False
+
+    def set_suction(self, on: bool) -> str | None:
+        """On: weld the block whose top face is just under the cup (none if there is none)."""
+        import mujoco
+
+        self._suction_on = on
+        if not on:
+            if self.held is not None:
+                self.data.eq_active[self._welds[self.held]] = 0
+            self.held = None
+            return None
+        if self.held is not None:
+            return self.held
+        cup = self.ee_pose().position
+        for block in self.scene.blocks:
+            body = self._blocks[block.name]
+            offset = cup - (self.data.xpos[body] + [0, 0, block.size / 2])
+            if (
+                abs(offset[0]) < block.size / 2
+                and abs(offset[1]) < block.size / 2
+                and -0.005 < offset[2] < 0.01
+            ):
+                d, m = self.data, self.model
+                rotation = d.xmat[self._cup].reshape(3, 3)
+                weld = self._welds[block.name]
+                inverse = np.zeros(4)
+                mujoco.mju_negQuat(inverse, d.xquat[self._cup])
+                relative = np.zeros(4)
+                mujoco.mju_mulQuat(relative, inverse, d.xquat[body])
+                m.eq_data[weld, 0:3] = 0.0
+                m.eq_data[weld, 3:6] = rotation.T @ (d.xpos[body] - d.xpos[self._cup])
+                m.eq_data[weld, 6:10] = relative
+                d.eq_active[weld] = 1
+                self.held = block.name
+                return block.name
+        return None
+
+    def _tick(self) -> None:
+        import mink
+        import mujoco
+
+        started = wallclock.perf_counter()
+        velocity = mink.solve_ik(
+            self._ik, [self._frame, self._posture], CONTROL_DT, "daqp", damping=1e-3,
+            limits=self._limits,
+        )  # fmt: skip
+        self._ik.integrate_inplace(velocity, CONTROL_DT)
+        solved = wallclock.perf_counter()
+        self.data.ctrl[self._arm_servo] = self._ik.q
+        mujoco.mj_step(self.model, self.data, nstep=self._substeps)
+        stepped = wallclock.perf_counter()
+        self.timing.ik += solved - started
+        self.timing.physics += stepped - solved
+        self.timing.simulated += CONTROL_DT
+        self.timing.solves += 1
+        for listener in self._listeners:
+            listener(self)
+
+    def _se3(self, position: np.ndarray) -> mink.SE3:
+        import mink
+
+        return mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(top_down()), position)
+
+    # -- cameras -------------------------------------------------------------------------
+
+    def image(self, camera: str) -> np.ndarray:
+        return self.render(camera)[0]
+
+    def render(self, camera: str, depth: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """RGB (H, W, 3) and, when asked, metric depth (H, W) along the camera axis."""
+        spec = self.scene.camera(camera)
+        renderer = self._renderer(spec.width, spec.height)
+        started = wallclock.perf_counter()
+        renderer.update_scene(self.data, camera=camera)  # type: ignore[attr-defined]
+        rgb = renderer.render()  # type: ignore[attr-defined]
+        distance = None
+        if depth:
+            renderer.enable_depth_rendering()  # type: ignore[attr-defined]
+            distance = renderer.render()  # type: ignore[attr-defined]
+            renderer.disable_depth_rendering()  # type: ignore[attr-defined]
+        self.timing.render += wallclock.perf_counter() - started
+        self.timing.frames += 1
+        return rgb, distance
+
+    def camera_model(self, camera: str) -> tuple[np.ndarray, np.ndarray, float]:
+        """Position, rotation (columns: right, up, backward) and vertical field of view."""
+        import mujoco
+
+        cam = self.model.camera(camera).id
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)
+        return (
+            self.data.cam_xpos[cam].copy(),
+            self.data.cam_xmat[cam].reshape(3, 3).copy(),
+            float(self.model.cam_fovy[cam]),
+        )
+
+    def _renderer(self, width: int, height: int) -> object:
+        import mujoco
+
+        key = (width, height)
+        if key not in self._renderers:
+            self._renderers[key] = mujoco.Renderer(self.model, height=height, width=width)
+        return self._renderers[key]
+
+
+@contextmanager
+def open_cell(scene: Scene) -> Iterator[SimulatedCell]:
+    cell = SimulatedCell(scene).connect()
+    try:
+        yield cell
+    finally:
+        cell.close()
