@@ -52,6 +52,8 @@ Listener = Callable[["Robot"], None]
 
 class Robot(Protocol):
     workspace: Workspace
+    #: Where the controller is taking the suction cup.
+    ee_target: np.ndarray
 
     @property
     def time(self) -> float: ...
@@ -72,6 +74,9 @@ class Robot(Protocol):
 
     def move_ee(self, position: np.ndarray, speed: float) -> None:
         """A straight-line move at `speed` m/s; raises if the target cannot be reached."""
+
+    def park(self) -> None:
+        """Go to the waiting pose, out of the cameras' view of the zones."""
 
     def set_suction(self, on: bool) -> str | None:
         """Switch the vacuum; returns the name of the object now held, if any."""

@@ -7,7 +7,6 @@ shelf behind the robot, so switching scenes with the same zones needs no rebuild
 
 from __future__ import annotations
 
-import os
 import time as wallclock
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -73,7 +72,6 @@ class SimulatedCell:
 
         from demoplan.robots import baxter
 
-        os.environ.setdefault("MUJOCO_GL", "egl")
         spec = baxter.cell_spec(self.scene)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
@@ -162,8 +160,8 @@ class SimulatedCell:
         mujoco.mj_forward(m, d)
         self._ik.update(d.qpos[self._arm_q].copy())
         self._posture.set_target(np.array(baxter.RIGHT_READY))
-        self.target = d.site_xpos[self._site].copy()
-        self._frame.set_target(self._se3(self.target))
+        self.ee_target = d.site_xpos[self._site].copy()
+        self._frame.set_target(self._se3(self.ee_target))
         self.advance(0.2)  # let blocks settle on their supports
 
     def joint_positions(self) -> np.ndarray:
@@ -195,7 +193,7 @@ class SimulatedCell:
     def set_ee_target(self, position: np.ndarray) -> None:
         position = np.asarray(position, dtype=float)
         self.workspace.check(position)
-        self.target = position
+        self.ee_target = position
         self._frame.set_target(self._se3(position))
 
     def advance(self, seconds: float) -> None:
@@ -207,7 +205,7 @@ class SimulatedCell:
         kinematics converge short of the goal and `MotionFailed` when it is held back."""
         goal = np.asarray(position, dtype=float)
         self.workspace.check(goal)
-        start = self.target.copy()
+        start = self.ee_target.copy()
         duration = float(np.linalg.norm(goal - start)) / speed
         t0 = self.time
         stalled_since: float | None = None
@@ -249,7 +247,7 @@ class SimulatedCell:
 
     def park(self) -> None:
         """Lift, then wait beside the table, out of the cameras' view of the zones."""
-        up = self.target.copy()
+        up = self.ee_target.copy()
         up[2] = max(up[2], self.scene.table.height + 0.2)
         self.move_ee(up, speed=0.3)
         self.move_ee(PARK, speed=0.4)

@@ -1,0 +1,132 @@
+"""A scripted person who demonstrates by teleoperation.
+
+The teacher looks at the scene (block observations, as a person sees them), then drives the
+same teleoperation a person would — velocity commands that speed up and slow down, a hand that
+is not perfectly steady, corrections when close, short pauses — to pick a block up and put it on
+a zone. It never writes symbolic facts: what was demonstrated is found afterwards by
+segmentation, from the recorded motion and the perceived scenes.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from demoplan.demonstration.recording import Recorder, Recording, recording_from
+from demoplan.demonstration.teleop import TICK, Teleoperator
+from demoplan.errors import DemoplanError
+from demoplan.perception.observe import Observation
+from demoplan.robots.base import MotionFailed, Robot
+from demoplan.scene.model import Scene, Zone
+from demoplan.world.model import State
+
+
+class Eyes(Protocol):
+    """What the teacher sees: block observations and the perceived state (a perceiver)."""
+
+    def observations(self) -> list[Observation]: ...
+
+    def perceive(self) -> State: ...
+
+
+class ScriptedTeacher:
+    def __init__(
+        self,
+        robot: Robot,
+        seed: int = 0,
+        speed: float = 0.22,
+        tremor: float = 0.0015,
+        pause_chance: float = 0.3,
+    ) -> None:
+        self.teleop = Teleoperator(robot)
+        self.robot = robot
+        self.rng = np.random.default_rng(seed)
+        self.speed = speed
+        self.tremor = tremor
+        self.pause_chance = pause_chance
+
+    def reach(self, goal: np.ndarray, precision: float = 0.0015, slow: bool = False) -> None:
+        """Steer the cup to `goal`: fast in the middle, slow and corrective at the end."""
+        top_speed = self.speed * (0.35 if slow else 1.0) * self.rng.uniform(0.8, 1.2)
+        for _ in range(int(30 / TICK)):
+            here = self.robot.ee_pose().position
+            error = goal - here
+            distance = float(np.linalg.norm(error))
+            if distance < precision:
+                return
+            # A person slows down as they close in; gain 3/s gives a smooth, bell-shaped profile.
+            speed = min(top_speed, 3.0 * distance + 0.004)
+            step = error / distance * speed * TICK
+            shake = self.rng.normal(0.0, self.tremor * min(1.0, distance / 0.05), 3)
+            target = self.teleop.target + step + shake * TICK * 10
+            # Never let the commanded target run far ahead of the hand.
+            lead = target - here
+            if np.linalg.norm(lead) > 0.03:
+                target = here + lead / np.linalg.norm(lead) * 0.03
+            self.robot.set_ee_target(target)
+            self.robot.advance(TICK)
+        raise MotionFailed(f"the teacher could not bring the cup to {goal.round(3).tolist()}")
+
+    def pause(self) -> None:
+        if self.rng.random() < self.pause_chance:
+            self.teleop.hold(float(self.rng.uniform(0.15, 0.6)))
+
+    def move_block(
+        self, block: Observation, zone: Zone, table: float, support: float = 0.0
+    ) -> None:
+        """Pick `block` up and put it on `zone` (on top of `support` metres of blocks)."""
+        top = np.array([block.x, block.y, table + block.top])
+        self.reach(top + [0, 0, 0.10 + self.rng.uniform(0, 0.04)])
+        self.pause()
+        self.reach(top + [0, 0, 0.003], precision=0.001, slow=True)
+        self.teleop.hold(0.2)
+        if self.teleop.toggle_suction() is None:
+            raise DemoplanError(f"the suction cup did not catch {block.name}")
+        self.teleop.hold(0.2)
+        grip = self.robot.ee_pose().position - top  # where the cup sits on the block
+        self.reach(top + [0, 0, 0.12 + self.rng.uniform(0, 0.04)])
+        self.pause()
+        above = np.array([zone.x, zone.y, table + support + block.size]) + grip
+        self.reach(above + [0, 0, 0.10 + self.rng.uniform(0, 0.03)])
+        self.pause()
+        self.reach(above + [0, 0, 0.003], precision=0.001, slow=True)
+        self.teleop.hold(0.2)
+        self.teleop.toggle_suction()
+        self.teleop.hold(0.3)
+        self.reach(self.robot.ee_pose().position + [0, 0, 0.10])
+
+
+def demonstrate_move(
+    robot: Robot,
+    eyes: Eyes,
+    scene: Scene,
+    block: str,
+    zone: str,
+    seed: int = 0,
+) -> Recording:
+    """Record the scripted teacher moving `block` onto `zone`: scene before, motion, scene after."""
+    robot.park()
+    before_blocks = eyes.observations()
+    before = eyes.perceive()
+    seen = {o.name: o for o in before_blocks}
+    if block not in seen:
+        raise DemoplanError(
+            f"the teacher cannot see {block}; it sees {', '.join(seen) or 'nothing'}"
+        )
+    target = scene.zone(zone)
+    below = [o for o in before_blocks if target.contains(o.x, o.y) and o.name != block]
+    support = max((o.top for o in below), default=0.0)
+    recorder = Recorder()
+    robot.add_listener(recorder)
+    try:
+        ScriptedTeacher(robot, seed=seed).move_block(
+            seen[block], target, scene.table.height, support
+        )
+    finally:
+        robot.remove_listener(recorder)
+    robot.park()
+    return recording_from(
+        recorder, before, eyes.perceive(), before_blocks, eyes.observations(), scene.zones,
+        teacher_seed=seed, table_height=scene.table.height,
+    )  # fmt: skip
