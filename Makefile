@@ -10,10 +10,20 @@ STAMP := $(VENV)/.installed
 
 .PHONY: run test lint bench fmt clean
 
+# Debian packages for offscreen rendering on the CPU (EGL through Mesa's llvmpipe).
+GL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
+
 $(STAMP): pyproject.toml
+	@missing=$$(for p in $(GL_PACKAGES); do dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "installing $$missing for offscreen rendering"; \
+	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
+	fi
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e ".[dev]"
+	$(BIN)/python -m demoplan.robots.assets
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -31,6 +41,7 @@ test: lint
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/planning.py
+	$(BIN)/python benchmarks/perception.py
 
 fmt: $(STAMP)
 	$(BIN)/ruff check --fix src tests benchmarks

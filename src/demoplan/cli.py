@@ -147,6 +147,64 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return _with_planner(args.planner, run)
 
 
+def cmd_cell(args: argparse.Namespace) -> int:
+    from demoplan.perception import CameraPerceiver, scene_objects
+    from demoplan.robots.sim import open_cell
+    from demoplan.scene import load_scene
+    from demoplan.world.language import sentence
+
+    scene = load_scene(args.scene)
+    camera = args.camera or scene.perception_camera
+    scene.camera(camera)  # refuse an unknown camera before building anything
+    with open_cell(scene) as cell:
+        cell.park()
+        state = CameraPerceiver(cell).perceive()
+        if args.render:
+            write_png(Path(args.render), cell.image(camera))
+            print(f"rendered camera '{camera}' to {args.render}")
+    objects = scene_objects(scene)
+    vocabulary = cell_vocabulary()
+    facts = [a for a in sorted(state) if a.predicate in ("at", "on", "empty", "held")]
+    print(f"the camera sees: {'; '.join(sentence(a, objects, vocabulary) for a in facts)}")
+    return EXIT_OK
+
+
+def write_png(path: Path, rgb: object) -> None:
+    import cv2
+    import numpy as np
+
+    ok, data = cv2.imencode(".png", np.asarray(rgb)[:, :, ::-1])
+    if not ok:
+        raise DemoplanError(f"cannot encode the image for {path}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.partial")
+    tmp.write_bytes(data.tobytes())
+    os.replace(tmp, path)
+
+
+def cmd_demonstrate(args: argparse.Namespace) -> int:
+    from demoplan.demonstration import demonstrate_move, segment
+    from demoplan.perception import CameraPerceiver
+    from demoplan.robots.sim import open_cell
+    from demoplan.scene import load_scene
+
+    scene = load_scene(args.scene)
+    scene.block(args.block)
+    scene.zone(args.to)
+    with open_cell(scene) as cell:
+        recording = demonstrate_move(
+            cell, CameraPerceiver(cell), scene, args.block, args.to, seed=args.seed
+        )
+    demo = segment(recording, source=args.output)
+    recording.save(args.output)
+    print(
+        f"recorded {len(recording.t)} samples at {recording.rate:.0f} Hz over "
+        f"{recording.t[-1] - recording.t[0]:.1f} s -> {args.output}"
+    )
+    print(f"segmented: {demo.label()}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="demoplan", description=__doc__)
     parser.add_argument("--verbose", action="store_true", help="show planner logs and notes")
@@ -172,6 +230,24 @@ def build_parser() -> argparse.ArgumentParser:
         if name == "plan":
             command.add_argument("--optimal", action="store_true", help="shortest plan")
         command.set_defaults(run=run)
+
+    cell = sub.add_parser(
+        "cell", help="build the simulated work cell, perceive it, render a camera"
+    )
+    cell.add_argument("--scene", help="scene file (TOML); default: the paper's cell")
+    cell.add_argument("--render", metavar="OUT.png", help="write the camera image here")
+    cell.add_argument("--camera", help="camera name (default: the perception camera)")
+    cell.set_defaults(run=cmd_cell)
+
+    demonstrate = sub.add_parser(
+        "demonstrate", help="record a scripted teleoperated demonstration of moving a block"
+    )
+    demonstrate.add_argument("--scene", help="scene file (TOML); default: the paper's cell")
+    demonstrate.add_argument("--block", default="red_block", help="e.g. red_block")
+    demonstrate.add_argument("--to", default="A", help="target zone")
+    demonstrate.add_argument("--seed", type=int, default=0, help="the teacher's randomness")
+    demonstrate.add_argument("-o", "--output", required=True, help="recording file (.npz)")
+    demonstrate.set_defaults(run=cmd_demonstrate)
 
     scenarios = sub.add_parser("scenarios", help="the paper's four scenarios as a narrative")
     scenarios.add_argument("--policy", choices=sorted(POLICIES), default=Policy.CHANGED.value)

@@ -82,7 +82,6 @@ class CameraPerceiver:
         self.cell = cell
         self.camera = camera or cell.scene.perception_camera
         self.timing = CameraTiming()
-        self._rays: np.ndarray | None = None
 
     def perceive(self) -> State:
         return to_state(self.observations(), self.cell.scene)
@@ -101,23 +100,29 @@ class CameraPerceiver:
     def read(self, rgb: np.ndarray, depth: np.ndarray) -> list[Observation]:
         """Blocks in one RGB-D frame (the work the camera perceiver does per frame)."""
         scene = self.cell.scene
-        points = self._points(depth)
-        height = points[..., 2] - scene.table.height
-        on_table = _over_table(points, scene) & (height > 0.004) & (height < 0.6)
         hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-        colourful = (hsv[..., 1] >= self.MIN_SATURATION) & (hsv[..., 2] >= self.MIN_VALUE)
-        candidates = colourful & on_table
-        hue = hsv[..., 0].astype(np.float32)
+        # Only saturated, bright pixels can be blocks; everything after works on those alone.
+        rows, cols = np.nonzero(
+            (hsv[..., 1] >= self.MIN_SATURATION) & (hsv[..., 2] >= self.MIN_VALUE)
+        )
+        points = self._points(depth, rows, cols)
+        height = points[:, 2] - scene.table.height
+        keep = _over_table(points, scene) & (height > 0.004) & (height < 0.6)
+        rows, cols, points, height = rows[keep], cols[keep], points[keep], height[keep]
+        hue = hsv[rows, cols, 0].astype(np.float32)
         names = list(PALETTE_HUES)
-        distance = np.stack([_hue_distance(hue, PALETTE_HUES[n]) for n in names])
-        nearest = np.argmin(distance, axis=0)
+        nearest = np.argmin(np.stack([_hue_distance(hue, PALETTE_HUES[n]) for n in names]), axis=0)
         kernel = np.ones((3, 3), np.uint8)
         sizes = {b.colour: b.size for b in scene.blocks}
+        index_of = np.full(depth.shape, -1, dtype=np.int64)
+        index_of[rows, cols] = np.arange(len(rows))
         observations = []
         for index, colour in enumerate(names):
-            mask = (candidates & (nearest == index)).astype(np.uint8)
-            if mask.sum() < self.MIN_PIXELS:
+            mine = nearest == index
+            if mine.sum() < self.MIN_PIXELS:
                 continue
+            mask: np.ndarray = np.zeros(depth.shape, np.uint8)
+            mask[rows[mine], cols[mine]] = 1
             mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
             count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
             if count < 2:
@@ -125,8 +130,8 @@ class CameraPerceiver:
             largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
             if stats[largest, cv2.CC_STAT_AREA] < self.MIN_PIXELS:
                 continue
-            blob = points[labels == largest]
-            heights = blob[:, 2] - scene.table.height
+            members = index_of[labels == largest]
+            blob, heights = points[members], height[members]
             top = float(np.percentile(heights, 95))
             upper = blob[heights > top - 0.008]
             observations.append(
@@ -141,17 +146,15 @@ class CameraPerceiver:
             )
         return observations
 
-    def _points(self, depth: np.ndarray) -> np.ndarray:
-        """Every pixel's point in the robot frame (H, W, 3), from depth along the optical axis."""
+    def _points(self, depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """The pixels' points in the robot frame (N, 3), from depth along the optical axis."""
         position, rotation, fovy = self.cell.camera_model(self.camera)
         h, w = depth.shape
-        if self._rays is None or self._rays.shape[:2] != (h, w):
-            focal = (h / 2) / np.tan(np.deg2rad(fovy) / 2)
-            u = (np.arange(w) + 0.5 - w / 2) / focal
-            v = -(np.arange(h) + 0.5 - h / 2) / focal
-            uu, vv = np.meshgrid(u, v)
-            self._rays = np.stack([uu, vv, -np.ones_like(uu)], axis=-1)
-        camera_frame = self._rays * depth[..., None]
+        focal = (h / 2) / np.tan(np.deg2rad(fovy) / 2)
+        d = depth[rows, cols]
+        camera_frame = np.stack(
+            [(cols + 0.5 - w / 2) / focal * d, -(rows + 0.5 - h / 2) / focal * d, -d], axis=-1
+        )
         return np.asarray(position + camera_frame @ rotation.T)
 
 

@@ -22,6 +22,8 @@ from demoplan.scene.model import COLOURS, REACHABLE_X, REACHABLE_Y, Scene
 if TYPE_CHECKING:
     import mink
 
+    from demoplan.robots.render import OffscreenCamera
+
 CONTROL_DT = 0.02
 GRASP_YAW = np.deg2rad(135.0)
 #: Where the cup waits between tasks: high, and beside the table so cameras see the zones.
@@ -56,7 +58,7 @@ class SimulatedCell:
         self.timing = Timing()
         self.held: str | None = None
         self._listeners: list[Listener] = []
-        self._renderers: dict[tuple[int, int], object] = {}
+        self._renderers: dict[tuple[int, int], OffscreenCamera] = {}
         self._connected = False
         table = scene.table.height
         self.workspace = Workspace(
@@ -101,12 +103,17 @@ class SimulatedCell:
         speed = {j: (3.0 if "_w" in j else 1.5) for j in baxter.RIGHT_JOINTS}
         self._limits = [mink.ConfigurationLimit(ik), mink.VelocityLimit(ik, speed)]
         self._connected = True
+        self._waiting = np.array(baxter.RIGHT_READY)
+        self.reset(self.scene)
+        # From now on every reset starts with the arm parked, out of the cameras' view.
+        self.park()
+        self._waiting = self.joint_positions()
         self.reset(self.scene)
         return self
 
     def close(self) -> None:
         for renderer in self._renderers.values():
-            renderer.close()  # type: ignore[attr-defined]
+            renderer.close()
         self._renderers.clear()
         self._connected = False
 
@@ -123,7 +130,7 @@ class SimulatedCell:
         return float(self.data.time)
 
     def reset(self, scene: Scene) -> None:
-        """Arm ready, suction off, the scene's blocks on their zones (others on the shelf)."""
+        """Arm parked, suction off, the scene's blocks on their zones (others on the shelf)."""
         import mujoco
 
         from demoplan.robots import baxter
@@ -136,9 +143,9 @@ class SimulatedCell:
         self.scene = scene
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.qpos[self._arm_q] = baxter.RIGHT_READY
+        d.qpos[self._arm_q] = self._waiting
         d.qpos[self._left_q] = baxter.LEFT_TUCKED
-        d.ctrl[self._arm_servo] = baxter.RIGHT_READY
+        d.ctrl[self._arm_servo] = self._waiting
         d.ctrl[self._left_servo] = baxter.LEFT_TUCKED
         d.eq_active[:] = 0
         self.held = None
@@ -330,13 +337,7 @@ class SimulatedCell:
         spec = self.scene.camera(camera)
         renderer = self._renderer(spec.width, spec.height)
         started = wallclock.perf_counter()
-        renderer.update_scene(self.data, camera=camera)  # type: ignore[attr-defined]
-        rgb = renderer.render()  # type: ignore[attr-defined]
-        distance = None
-        if depth:
-            renderer.enable_depth_rendering()  # type: ignore[attr-defined]
-            distance = renderer.render()  # type: ignore[attr-defined]
-            renderer.disable_depth_rendering()  # type: ignore[attr-defined]
+        rgb, distance = renderer.render(self.data, self.model.camera(camera).id, depth)
         self.timing.render += wallclock.perf_counter() - started
         self.timing.frames += 1
         return rgb, distance
@@ -354,12 +355,12 @@ class SimulatedCell:
             float(self.model.cam_fovy[cam]),
         )
 
-    def _renderer(self, width: int, height: int) -> object:
-        import mujoco
+    def _renderer(self, width: int, height: int) -> OffscreenCamera:
+        from demoplan.robots.render import OffscreenCamera
 
         key = (width, height)
         if key not in self._renderers:
-            self._renderers[key] = mujoco.Renderer(self.model, height=height, width=width)
+            self._renderers[key] = OffscreenCamera(self.model, width, height)
         return self._renderers[key]
 
 
