@@ -61,12 +61,16 @@ def random_blocks(rng: np.random.Generator, layout: Scene) -> tuple[Block, ...]:
         tops = [
             b for b in blocks if not any(o.on == b.name for o in blocks) and heights[b.name] < 3
         ]
+        yaw = float(rng.uniform(-45, 45))
         if free_zones and (not tops or rng.random() > 0.35):
-            blocks.append(Block(str(colour), zone=free_zones.pop()))
+            # Placed by hand: up to 2 cm off the zone's centre, turned at random.
+            offset = (float(rng.uniform(-0.02, 0.02)), float(rng.uniform(-0.02, 0.02)))
+            blocks.append(Block(str(colour), zone=free_zones.pop(), offset=offset, yaw=yaw))
             heights[f"{colour}_block"] = 1
         elif tops:
             below = tops[int(rng.integers(len(tops)))]
-            blocks.append(Block(str(colour), on=below.name))
+            offset = (float(rng.uniform(-0.008, 0.008)), float(rng.uniform(-0.008, 0.008)))
+            blocks.append(Block(str(colour), on=below.name, offset=offset, yaw=yaw))
             heights[f"{colour}_block"] = heights[below.name] + 1
     return tuple(blocks)
 
@@ -136,7 +140,9 @@ def main() -> int:
         f"- Command: `{' '.join([Path(sys.executable).name, *sys.argv])}`",
         f"- Machine: {platform.platform()}; {cpu()}; Python {platform.python_version()}",
         f"- Scenes: {scenes} over {args.layouts} random zone layouts (3–6 zones), 1–6 blocks of "
-        f"distinct colours among {len(COLOURS)}, some stacked up to three high; seed {args.seed}",
+        f"distinct colours among {len(COLOURS)}, some stacked up to three high, each placed up to "
+        f"2 cm off its zone's centre (8 mm off the block below) and turned up to ±45°; "
+        f"seed {args.seed}",
         "",
         "| measure | result | target |",
         "|---|---:|---:|",
@@ -155,7 +161,7 @@ def main() -> int:
         f"**{'PASS' if rtf >= 20 else 'FAIL'}**.",
         "",
         "Method: each scene is set directly in the simulator (blocks placed on zones or on "
-        "each other, arm parked), rendered once from the perception camera (MuJoCo offscreen, "
+        "each other, then 0.2 s of physics to settle; arm parked), rendered once from the perception camera (MuJoCo offscreen, "
         "EGL on the CPU, shadows and multisampling off), and read by the camera perceiver; the "
         "pose perceiver gives the truth from the same simulator state. An atom is wrong when it "
         "is in one state and not the other. Rendering is timed around MuJoCo's RGB and depth "

@@ -238,3 +238,20 @@ def test_cell_command_renders_and_reports(
         err
         == f"demoplan: error: {bad}:{line}: unknown colour 'teal'; known: blue, green, orange, purple, red, yellow\n"
     )
+
+
+def test_levels_from_heights_including_a_hidden_middle_block() -> None:
+    from demoplan.perception.observe import Observation, place
+
+    bottom = Observation("blue_block", "blue", 0.60, -0.10, 0.045, bottom=0.005)
+    # Only a sliver of the middle block shows: neither its top nor its bottom looks resting.
+    middle = Observation("green_block", "green", 0.62, -0.09, 0.075, bottom=0.062)
+    top = Observation("orange_block", "orange", 0.61, -0.10, 0.134, bottom=0.093)
+    lifted = Observation("red_block", "red", 0.45, -0.30, 0.16, bottom=0.115)
+    placed = {p.observation.name: (p.level, p.below) for p in place([bottom, middle, top, lifted])}
+    assert placed == {
+        "blue_block": (1, None),
+        "green_block": (2, "blue_block"),
+        "orange_block": (3, "green_block"),
+        "red_block": (None, None),
+    }

@@ -23,9 +23,10 @@ class Observation:
     colour: str
     x: float
     y: float
-    #: Height of the block's top face above the table (m).
+    #: Heights above the table (m) of the highest and the lowest point seen of the block.
     top: float
     size: float = BLOCK_SIZE
+    bottom: float | None = None
 
 
 @dataclass(frozen=True)
@@ -42,31 +43,62 @@ def place(observations: Sequence[Observation], tolerance: float = 0.3) -> list[P
 
     A block rests at level k when its top is within `tolerance` block sizes of k sizes and, for
     k > 1, a block at level k - 1 lies under its centre. Anything else is in the air (held)."""
-    by_level: dict[int, list[Observation]] = {}
-    levels: dict[str, int | None] = {}
-    for obs in sorted(observations, key=lambda o: o.top):
-        ratio = obs.top / obs.size
-        nearest = round(ratio)
-        resting = nearest >= 1 and abs(ratio - nearest) <= tolerance
-        levels[obs.name] = nearest if resting else None
-        if resting:
-            by_level.setdefault(nearest, []).append(obs)
+    levels = {obs.name: resting_level(obs, tolerance) for obs in observations}
+    # A block seen only as a sliver between two others: one resting right on top of it means
+    # it rests too, one level lower (a block in the gripper never has one on top of it).
+    for obs in sorted(observations, key=lambda o: -o.top):
+        if levels[obs.name] is None:
+            levels[obs.name] = _under_a_resting_block(obs, observations, levels, tolerance)
     placements = []
     for obs in observations:
-        level: int | None = levels[obs.name]
+        level = levels[obs.name]
         below = None
         if level is not None and level > 1:
-            under = [
-                o
-                for o in by_level.get(level - 1, [])
-                if abs(o.x - obs.x) < obs.size * 0.75 and abs(o.y - obs.y) < obs.size * 0.75
-            ]
+            under = [o for o in observations if levels[o.name] == level - 1 and _stacked(obs, o)]
             if under:
                 below = min(under, key=lambda o: (o.x - obs.x) ** 2 + (o.y - obs.y) ** 2).name
             else:
                 level = None
         placements.append(Placement(obs, level, below))
     return placements
+
+
+def _under_a_resting_block(
+    obs: Observation,
+    observations: Sequence[Observation],
+    levels: dict[str, int | None],
+    tolerance: float,
+) -> int | None:
+    above = [
+        level
+        for o in observations
+        if (level := levels[o.name]) is not None
+        and level >= 2
+        and o.top > obs.top
+        and obs.top <= (level - 1 + tolerance) * obs.size
+        and _stacked(o, obs)
+    ]
+    return min(above) - 1 if above else None
+
+
+def _stacked(upper: Observation, lower: Observation) -> bool:
+    # A block seen mostly from one side is located up to ~2 cm off; stacks are that close,
+    # blocks on different zones are several block sizes apart.
+    reach = upper.size
+    return abs(upper.x - lower.x) < reach and abs(upper.y - lower.y) < reach
+
+
+def resting_level(obs: Observation, tolerance: float = 0.3) -> int | None:
+    """The level a block rests at, from its top — or, when the top is hidden behind a block
+    resting on it, from its lowest visible point; `None` when it is at neither (in the air)."""
+    ratio = obs.top / obs.size
+    if round(ratio) >= 1 and abs(ratio - round(ratio)) <= tolerance:
+        return round(ratio)
+    if obs.bottom is not None:
+        below = obs.bottom / obs.size
+        if abs(below - round(below)) <= tolerance * 0.8 and obs.top > obs.bottom + obs.size / 4:
+            return round(below) + 1
+    return None
 
 
 def to_state(observations: Sequence[Observation], scene: Scene) -> State:

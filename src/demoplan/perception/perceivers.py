@@ -44,7 +44,15 @@ class PosePerceiver:
             position, _ = poses[block.name]
             top = position[2] + block.size / 2 - scene.table.height
             result.append(
-                Observation(block.name, block.colour, position[0], position[1], top, block.size)
+                Observation(
+                    block.name,
+                    block.colour,
+                    position[0],
+                    position[1],
+                    top,
+                    block.size,
+                    top - block.size,
+                )
             )
         return result
 
@@ -142,6 +150,7 @@ class CameraPerceiver:
                     float(np.median(upper[:, 1])),
                     top,
                     sizes.get(colour, 0.045),
+                    float(np.percentile(heights, 3)),
                 )
             )
         return observations

@@ -17,7 +17,7 @@ import numpy as np
 
 from demoplan.errors import ModelError
 from demoplan.robots.base import Listener, MotionFailed, Pose, UnreachableTarget, Workspace
-from demoplan.scene.model import COLOURS, REACHABLE_X, REACHABLE_Y, Scene
+from demoplan.scene.model import COLOURS, REACHABLE_X, REACHABLE_Y, Block, Scene
 
 if TYPE_CHECKING:
     import mink
@@ -155,21 +155,33 @@ class SimulatedCell:
             used = any(b.name == name for b in scene.blocks)
             # Blocks the scene does not use wait, invisible, on the shelf.
             m.geom_rgba[m.geom(baxter.block_body(name)).id, 3] = 1.0 if used else 0.0
+            yaw = 0.0
             if used:
                 block = scene.block(name)
-                zone = scene.support_of(block)
+                x, y = self._resting_xy(scene, block)
                 z = scene.table.height + (scene.level_of(block) - 0.5) * block.size
-                d.qpos[adr : adr + 3] = [zone.x, zone.y, z]
+                d.qpos[adr : adr + 3] = [x, y, z]
+                yaw = np.deg2rad(block.yaw)
             else:
                 d.qpos[adr : adr + 3] = [SHELF[0], SHELF[1] + 0.1 * shelf - 0.25, 0.03]
                 shelf += 1
-            d.qpos[adr + 3 : adr + 7] = [1, 0, 0, 0]
+            d.qpos[adr + 3 : adr + 7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
         mujoco.mj_forward(m, d)
         self._ik.update(d.qpos[self._arm_q].copy())
         self._posture.set_target(np.array(baxter.RIGHT_READY))
         self.ee_target = d.site_xpos[self._site].copy()
         self._frame.set_target(self._se3(self.ee_target))
         self.advance(0.2)  # let blocks settle on their supports
+
+    @staticmethod
+    def _resting_xy(scene: Scene, block: Block) -> tuple[float, float]:
+        """A block's centre: its support's centre plus its offset, down the stack."""
+        if block.on is not None:
+            x, y = SimulatedCell._resting_xy(scene, scene.block(block.on))
+        else:
+            zone = scene.support_of(block)
+            x, y = zone.x, zone.y
+        return x + block.offset[0], y + block.offset[1]
 
     def joint_positions(self) -> np.ndarray:
         return np.array(self.data.qpos[self._arm_q])

@@ -15,7 +15,7 @@ _KEYS = {
     "": {"table", "zones", "blocks", "cameras", "perception"},
     "table": {"center", "half_size", "height"},
     "zones": {"name", "x", "y", "size"},
-    "blocks": {"colour", "zone", "on", "size"},
+    "blocks": {"colour", "zone", "on", "size", "offset", "yaw"},
     "cameras": {"name", "pos", "target", "fovy", "width", "height", "wrist"},
     "perception": {"camera"},
 }
@@ -108,6 +108,8 @@ def _block(b: dict[str, Any]) -> Block:
         zone=b.get("zone"),
         on=b.get("on"),
         size=_number(b.get("size", 0.045), "block size"),
+        offset=_pair(b.get("offset", [0.0, 0.0]), "block offset"),
+        yaw=_number(b.get("yaw", 0.0), "block yaw"),
     )
 
 

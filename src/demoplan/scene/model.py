@@ -58,6 +58,9 @@ class Block:
     zone: str | None = None
     on: str | None = None
     size: float = 0.045
+    #: Displacement from the centre of what it stands on (m), and rotation about z (degrees).
+    offset: tuple[float, float] = (0.0, 0.0)
+    yaw: float = 0.0
 
     @property
     def name(self) -> str:
@@ -176,6 +179,8 @@ def validate(scene: Scene) -> None:
             raise ModelError(f"{block.name} is on '{block.on}', which is not a block of the scene")
         if not 0.02 <= block.size <= 0.08:
             raise ModelError(f"{block.name}: size {block.size} m is outside 0.02–0.08 m")
+        if max(abs(block.offset[0]), abs(block.offset[1])) > block.size / 2:
+            raise ModelError(f"{block.name}: offset {block.offset} is more than half a block")
     if len(set(colours)) != len(colours):
         raise ModelError(f"each block needs its own colour; got {sorted(colours)}")
     supports = [b.on for b in scene.blocks if b.on is not None]
