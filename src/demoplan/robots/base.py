@@ -72,8 +72,9 @@ class Robot(Protocol):
     def advance(self, seconds: float) -> None:
         """Let the controller track the current target for a while."""
 
-    def move_ee(self, position: np.ndarray, speed: float) -> None:
-        """A straight-line move at `speed` m/s; raises if the target cannot be reached."""
+    def move_ee(self, position: np.ndarray, speed: float, stop_on_contact: bool = False) -> bool:
+        """A straight-line move at `speed` m/s; raises if the target cannot be reached. With
+        `stop_on_contact` it ends early when the held object touches something (returns True)."""
 
     def park(self) -> None:
         """Go to the waiting pose, out of the cameras' view of the zones."""

@@ -219,9 +219,14 @@ class SimulatedCell:
         for _ in range(max(1, round(seconds / CONTROL_DT))):
             self._tick()
 
-    def move_ee(self, position: np.ndarray, speed: float = 0.25) -> None:
+    def move_ee(
+        self, position: np.ndarray, speed: float = 0.25, stop_on_contact: bool = False
+    ) -> bool:
         """Straight line with smooth start and stop; raises `UnreachableTarget` when the arm's
-        kinematics converge short of the goal and `MotionFailed` when it is held back."""
+        kinematics converge short of the goal and `MotionFailed` when it is held back.
+
+        With `stop_on_contact`, a held block touching anything ends the move where it is (how a
+        block is set down on whatever is below); returns whether that happened."""
         goal = np.asarray(position, dtype=float)
         self.workspace.check(goal)
         start = self.ee_target.copy()
@@ -234,6 +239,9 @@ class SimulatedCell:
             s = min(1.0, elapsed / duration) if duration > 0 else 1.0
             self.set_ee_target(start + (s * s * (3 - 2 * s)) * (goal - start))
             self._tick()
+            if stop_on_contact and self.held_block_touches():
+                self.set_ee_target(self.ee_pose().position)
+                return True
             here = self.ee_pose().position
             commanded = self._ik.data.site_xpos[self._ik_site]
             residual = float(np.linalg.norm(commanded - goal))
@@ -255,7 +263,7 @@ class SimulatedCell:
             if elapsed >= duration:
                 settled = float(np.abs(self.data.qvel[self._arm_v]).max()) < 0.02
                 if residual < 0.002 and lag < 0.002 and settled:
-                    return
+                    return False
                 if residual > 0.002 and elapsed > duration + 1.0:
                     raise UnreachableTarget(
                         f"the arm cannot reach ({goal[0]:.3f}, {goal[1]:.3f}, {goal[2]:.3f}) with "
@@ -263,6 +271,20 @@ class SimulatedCell:
                     )
                 if elapsed > duration + 6.0:
                     raise MotionFailed(f"the arm did not settle at {goal.round(3).tolist()}")
+
+    def held_block_touches(self) -> bool:
+        """Whether the block in the cup is in contact with anything but the cup."""
+        if self.held is None:
+            return False
+        from demoplan.robots import baxter
+
+        block = self.model.geom(baxter.block_body(self.held)).id
+        cup = self.model.geom("cup_lip").id
+        for i in range(self.data.ncon):
+            pair = {int(self.data.contact[i].geom1), int(self.data.contact[i].geom2)}
+            if block in pair and cup not in pair:
+                return True
+        return False
 
     def park(self) -> None:
         """Lift, then wait beside the table, out of the cameras' view of the zones."""

@@ -1,10 +1,11 @@
-"""The paper's four scenarios, at the symbolic level.
+"""The paper's four scenarios: the teaching protocol, on any `World`.
 
-The teaching loop of the paper — demonstrate, inspect the model, face a new context, fix the
-model, plan — run on symbolic states. The states a perceiving robot would report are this
-protocol's data (the scenes of the paper's figure 4); everything else — the learned operator,
-planning, explanations, the diagnosis of the failed step and the fixes — is computed.
-`Observe` is where a work cell plugs in: the default one returns the scenario's recorded outcome.
+The loop of the paper — demonstrate, inspect the model, face a new context, fix the model,
+plan, execute — is the same whether the world is the simulated work cell (`study.workcell`:
+demonstrations recorded from motion, states read from the camera, steps executed by the arm) or
+the symbolic `RecordedWorld`, whose scenes and step outcomes are the protocol's recorded data
+(the scenes of the paper's figure 4). Everything else — the learned operator, planning,
+explanations, the diagnosis of the failed step and the fixes — is computed.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from demoplan.diagnosis import diagnose, explain
+from demoplan.errors import LearningError
+from demoplan.execution.result import Execution, Outcome, StepRecord
 from demoplan.induction import (
     AddEffect,
     AddPrecondition,
@@ -27,7 +30,7 @@ from demoplan.induction import (
 )
 from demoplan.induction.evidence import Support
 from demoplan.pddl.writer import operator_to_pddl
-from demoplan.planning import Planner, PlanResult, plan
+from demoplan.planning import Plan, Planner, PlanResult, plan
 from demoplan.world import Atom, Domain, Operator, Problem, State, Task, Vocabulary
 from demoplan.world.cell import cell_vocabulary
 from demoplan.world.language import literal_sentence, operator_sentences, sentence
@@ -56,14 +59,21 @@ def objects_of(s: State, zones: Sequence[str]) -> dict[str, str]:
     return {**{b: "block" for b in sorted(blocks)}, **{z: "zone" for z in zones}}
 
 
-class Observe(Protocol):
-    """Executes a validated plan step and returns the state perceived afterwards."""
+class World(Protocol):
+    """Where the protocol happens."""
 
-    def __call__(self, task: Task, step: tuple[str, tuple[str, ...]], before: State) -> State: ...
+    def arrange(self, blocks: dict[str, str], zones: Sequence[str]) -> State:
+        """Put the blocks on their zones; the state as perceived."""
 
+    def demonstrate(
+        self, block: str, target: str, blocks: dict[str, str], zones: Sequence[str]
+    ) -> Demonstration:
+        """A person shows moving `block` onto `target`, from the arrangement `blocks`."""
 
-def predicted_outcome(task: Task, step: tuple[str, tuple[str, ...]], before: State) -> State:
-    return task.ground_action(step[0], step[1]).apply(before)
+    def execute(
+        self, task: Task, found: Plan, demos: Sequence[Demonstration], record: ScenarioRecord
+    ) -> Execution:
+        """Execute a validated plan, watching each step."""
 
 
 @dataclass
@@ -77,6 +87,11 @@ class ScenarioRecord:
     applied: list[str] = field(default_factory=list)
     outcome: str = ""
     final_state: list[str] = field(default_factory=list)
+    executed: list[str] = field(default_factory=list)
+    #: (label, path) of images of the scene, when the world takes them.
+    frames: list[tuple[str, str]] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict[str, object]:
         return dict(self.__dict__)
@@ -90,14 +105,14 @@ class PaperStudy:
         planner: Planner,
         policy: Policy = Policy.CHANGED,
         say: Callable[[str], None] = print,
-        observe: Observe | None = None,
+        world: World | None = None,
         vocabulary: Vocabulary | None = None,
     ) -> None:
         self.planner = planner
         self.policy = policy
         self.say = say
-        self.vocabulary = vocabulary or cell_vocabulary(("red", "blue", "green", "yellow"))
-        self.observe: Observe = observe or _recorded_outcomes
+        self.vocabulary = vocabulary or cell_vocabulary()
+        self.world: World = world or RecordedWorld(say)
         self.demos: list[Demonstration] = []
         self.history: EditHistory | None = None
         self.constants: dict[str, str] = {}
@@ -193,17 +208,12 @@ class PaperStudy:
     def demonstrate(
         self, block: str, source: str, target: str, blocks: dict[str, str], zones: Sequence[str]
     ) -> Demonstration:
-        before = scene(blocks, zones)
-        after = scene({**blocks, block: target}, zones)
-        demo = Demonstration(
-            "moveObject",
-            (("obj", block), ("from", source), ("to", target)),
-            objects_of(before, zones),
-            before,
-            after,
-            manipulated="obj",
-            source=f"demonstration {len(self.demos) + 1}",
-        )
+        demo = self.world.demonstrate(block, target, blocks, zones)
+        if demo.role_map != {"obj": block, "from": source, "to": target}:
+            raise LearningError(
+                f"the demonstration was read as {demo.label()}, not as moving {block} from "
+                f"{source} to {target}"
+            )
         self.demos.append(demo)
         return demo
 
@@ -229,7 +239,7 @@ class PaperStudy:
     def _task(
         self, name: str, blocks: dict[str, str], zones: Sequence[str], goal: list[tuple[str, ...]]
     ) -> Task:
-        init = scene(blocks, zones)
+        init = self.world.arrange(blocks, zones)
         objects = {o: t for o, t in objects_of(init, zones).items() if o not in self.constants}
         domain = Domain("workcell", self.vocabulary, (self.operator,), self.constants)
         problem = Problem(name, "workcell", objects, init, tuple(pos(*g) for g in goal))
@@ -260,34 +270,22 @@ class PaperStudy:
         if not result.solved:
             return "no plan"
         assert result.plan is not None
-        state = task.problem.init
-        for step in result.plan.steps:
-            predicted = predicted_outcome(task, step, state)
-            observed = self.observe(task, step, state)
-            if observed != predicted:
-                op = task.domain.operator(step[0])
-                diagnosis = diagnose(
-                    op,
-                    step[1],
-                    state,
-                    predicted,
-                    observed,
-                    self.demos,
-                    self.vocabulary,
-                    task.objects,
-                )
-                for line in diagnosis.lines():
-                    self.say(f"  {line}")
-                if diagnosis.failed:
-                    record.diagnosis = diagnosis.lines()
-                    self._last_diagnosis = diagnosis
-                    record.final_state = self._sentences(observed, task)
-                    return "step failed"
-            state = observed
-        record.final_state = self._sentences(state, task)
-        reached = task.goal_reached(state)
-        self.say(f"  Executed; the goal is {'reached' if reached else 'NOT reached'}.")
-        return "success" if reached else "goal not reached"
+        execution = self.world.execute(task, result.plan, self.demos, record)
+        record.executed = [s.text for s in execution.steps]
+        record.notes += execution.messages
+        record.final_state = self._sentences(execution.final_state, task)
+        if execution.diagnosis is not None:
+            record.diagnosis = execution.diagnosis.lines()
+            for line in execution.diagnosis.lines():
+                self.say(f"  {line}")
+            self._last_diagnosis = execution.diagnosis
+        if execution.outcome is Outcome.STEP_FAILED:
+            return "step failed"
+        reached = execution.outcome is Outcome.SUCCESS
+        self.say(
+            f"  Executed; the goal is {'reached' if reached else 'NOT reached'} (as perceived)."
+        )
+        return "success" if reached else execution.outcome.value
 
     def _offer_vocabulary(self) -> None:
         """The pre-defined conditions the paper's users asked for: every literal over the
@@ -346,22 +344,72 @@ def _join(items: list[str]) -> str:
     return "; ".join(f"'{i}'" for i in items) or "none"
 
 
-def _recorded_outcomes(task: Task, step: tuple[str, tuple[str, ...]], before: State) -> State:
-    """What the work cell reports after a step, without a work cell: the paper's figure 4.
+class RecordedWorld:
+    """The protocol's recorded data instead of a work cell: scenes as a robot would perceive
+    them, and each step's outcome as the paper's figure 4 shows it — a block put on an occupied
+    zone lands on the block already there; otherwise the move happens as demonstrated."""
 
-    A block put on an occupied zone lands on the block already there (scenario 3's failure);
-    otherwise the move happens as demonstrated."""
-    ground = task.ground_action(step[0], step[1])
-    moved = [a.args[0] for a in ground.add if a.predicate == "at"]
-    target = [a.args[1] for a in ground.add if a.predicate == "at"]
-    if not moved:
-        return ground.apply(before)
-    block, zone = moved[0], target[0]
-    blocks = {a.args[0]: a.args[1] for a in before if a.predicate == "at"}
-    stacked = {a.args[0]: a.args[1] for a in before if a.predicate == "on"}
-    zones = sorted({o for o, t in task.objects.items() if t == "zone"})
-    occupant = next((b for b, z in blocks.items() if z == zone and b != block), None)
-    blocks.pop(block, None)
-    if occupant is None:
-        return scene({**blocks, block: zone}, zones, stacked)
-    return scene(blocks, zones, {**stacked, block: occupant})
+    def __init__(self, say: Callable[[str], None] = print) -> None:
+        self.say = say
+
+    def arrange(self, blocks: dict[str, str], zones: Sequence[str]) -> State:
+        return scene(blocks, zones)
+
+    def demonstrate(
+        self, block: str, target: str, blocks: dict[str, str], zones: Sequence[str]
+    ) -> Demonstration:
+        before = scene(blocks, zones)
+        after = scene({**blocks, block: target}, zones)
+        return Demonstration(
+            "moveObject",
+            (("obj", block), ("from", blocks[block]), ("to", target)),
+            objects_of(before, zones),
+            before,
+            after,
+            manipulated="obj",
+            source="recorded demonstration",
+        )
+
+    def execute(
+        self, task: Task, found: Plan, demos: Sequence[Demonstration], record: ScenarioRecord
+    ) -> Execution:
+        execution = Execution(Outcome.SUCCESS, plans=[list(found.steps)])
+        state = task.problem.init
+        for step in found.steps:
+            ground = task.ground_action(*step)
+            predicted = ground.apply(state)
+            observed = self._outcome(task, step, state)
+            execution.steps.append(StepRecord(step, predicted, observed))
+            if observed != predicted:
+                diagnosis = diagnose(
+                    task.domain.operator(step[0]), step[1], state, predicted, observed, demos,
+                    task.domain.vocabulary, task.objects,
+                )  # fmt: skip
+                if diagnosis.failed:
+                    execution.outcome = Outcome.STEP_FAILED
+                    execution.diagnosis = diagnosis
+                    execution.final_state = observed
+                    return execution
+                for line in diagnosis.lines():
+                    self.say(f"  {line}")
+            state = observed
+        execution.final_state = state
+        if not task.goal_reached(state):
+            execution.outcome = Outcome.GOAL_NOT_REACHED
+        return execution
+
+    def _outcome(self, task: Task, step: tuple[str, tuple[str, ...]], before: State) -> State:
+        ground = task.ground_action(step[0], step[1])
+        moved = [a.args[0] for a in ground.add if a.predicate == "at"]
+        target = [a.args[1] for a in ground.add if a.predicate == "at"]
+        if not moved:
+            return ground.apply(before)
+        block, zone = moved[0], target[0]
+        blocks = {a.args[0]: a.args[1] for a in before if a.predicate == "at"}
+        stacked = {a.args[0]: a.args[1] for a in before if a.predicate == "on"}
+        zones = sorted({o for o, t in task.objects.items() if t == "zone"})
+        occupant = next((b for b, z in blocks.items() if z == zone and b != block), None)
+        blocks.pop(block, None)
+        if occupant is None:
+            return scene({**blocks, block: zone}, zones, stacked)
+        return scene(blocks, zones, {**stacked, block: occupant})

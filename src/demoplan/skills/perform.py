@@ -1,0 +1,102 @@
+"""Performing a taught move for new arguments, on any `Robot`.
+
+The keyframes are placed relative to where the block is now (from perception) and to the target
+zone's surface (the table, or the top of what is on it). The final descent stops when the block
+touches something, so a block is set down on whatever is there, as a person would. If anything
+goes wrong while a block is held, it is first set down where the arm is, then the arm retreats:
+nothing is dropped from the air.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from demoplan.errors import DemoplanError
+from demoplan.perception.observe import Observation
+from demoplan.robots.base import MotionFailed, Robot, UnreachableTarget
+from demoplan.scene.model import Zone
+from demoplan.skills.keyframes import MoveSkill
+
+
+class Failure(Enum):
+    GRASP = "grasp lost"
+    COLLISION = "collision"
+    IK = "unreachable (IK)"
+    PERCEPTION = "perception error"
+
+
+@dataclass(frozen=True)
+class MoveOutcome:
+    failure: Failure | None = None
+    detail: str = ""
+    #: The block touched something before the demonstrated release height.
+    set_down_early: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return self.failure is None
+
+
+def perform_move(
+    robot: Robot,
+    skill: MoveSkill,
+    block: Observation,
+    zone: Zone,
+    table: float,
+    blocks: list[Observation],
+) -> MoveOutcome:
+    """Move `block` onto `zone`; `blocks` is what is seen now (for the surface of the zone)."""
+    top = np.array([block.x, block.y, table + block.top])
+    grasp = top + skill.grasp_offset
+    on_zone = [o for o in blocks if zone.contains(o.x, o.y) and o.name != block.name]
+    surface = table + max((o.top for o in on_zone), default=0.0)
+    release = np.array([zone.x, zone.y, surface]) + skill.release_offset
+    carry = max(grasp[2] + skill.lift_height, release[2] + skill.lower_height)
+    try:
+        robot.move_ee(grasp + [0, 0, skill.approach_height], skill.carry_speed)
+        robot.move_ee(grasp, skill.descent_speed)
+        if robot.set_suction(True) != block.name:
+            robot.set_suction(False)
+            robot.move_ee(grasp + [0, 0, skill.approach_height], skill.descent_speed)
+            robot.park()
+            return MoveOutcome(Failure.GRASP, f"the cup did not catch {block.name}")
+        robot.advance(0.1)
+        robot.move_ee(np.array([*grasp[:2], carry]), skill.descent_speed)
+        robot.move_ee(np.array([*release[:2], carry]), skill.carry_speed)
+        early = robot.move_ee(release, skill.descent_speed, stop_on_contact=True)
+        robot.advance(0.1)
+        robot.set_suction(False)
+        robot.advance(0.2)
+        here = robot.ee_pose().position
+        robot.move_ee(here + [0, 0, skill.retreat_height], skill.descent_speed)
+        robot.park()
+        return MoveOutcome(set_down_early=early)
+    except UnreachableTarget as exc:
+        _set_down_and_retreat(robot)
+        return MoveOutcome(Failure.IK, str(exc))
+    except MotionFailed as exc:
+        _set_down_and_retreat(robot)
+        return MoveOutcome(Failure.COLLISION, str(exc))
+
+
+def _set_down_and_retreat(robot: Robot) -> None:
+    """Lower whatever is held until it touches something, let go, and back off."""
+    try:
+        if robot.suction:
+            here = robot.ee_pose().position
+            floor = robot.workspace.low[2] + 0.01
+            robot.move_ee(
+                np.array([here[0], here[1], max(floor, here[2] - 0.3)]), 0.05, stop_on_contact=True
+            )
+            robot.set_suction(False)
+            robot.advance(0.2)
+        here = robot.ee_pose().position
+        robot.move_ee(
+            np.array([here[0], here[1], min(here[2] + 0.1, robot.workspace.high[2])]), 0.1
+        )
+        robot.park()
+    except DemoplanError:
+        robot.set_suction(False)  # the last resort: never hold on while stuck
