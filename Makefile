@@ -1,5 +1,5 @@
 # Tasks (each installs what it needs first):
-#   make run     the main job: the paper's scenarios, narrated
+#   make run     the main job: the paper's study, end to end in the simulated work cell
 #   make test    lint, type-check and the test suite
 #   make bench   the benchmarks, results to docs/benchmarks.md
 #   make fmt     format the code
@@ -27,7 +27,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/demoplan scenarios
+	$(BIN)/demoplan study
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -9,6 +9,7 @@ import argparse
 import os
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
@@ -149,6 +150,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 def cmd_cell(args: argparse.Namespace) -> int:
     from demoplan.perception import CameraPerceiver, scene_objects
+    from demoplan.robots.render import write_png
     from demoplan.robots.sim import open_cell
     from demoplan.scene import load_scene
     from demoplan.world.language import sentence
@@ -167,19 +169,6 @@ def cmd_cell(args: argparse.Namespace) -> int:
     facts = [a for a in sorted(state) if a.predicate in ("at", "on", "empty", "held")]
     print(f"the camera sees: {'; '.join(sentence(a, objects, vocabulary) for a in facts)}")
     return EXIT_OK
-
-
-def write_png(path: Path, rgb: object) -> None:
-    import cv2
-    import numpy as np
-
-    ok, data = cv2.imencode(".png", np.asarray(rgb)[:, :, ::-1])
-    if not ok:
-        raise DemoplanError(f"cannot encode the image for {path}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.partial")
-    tmp.write_bytes(data.tobytes())
-    os.replace(tmp, path)
 
 
 def cmd_demonstrate(args: argparse.Namespace) -> int:
@@ -203,6 +192,32 @@ def cmd_demonstrate(args: argparse.Namespace) -> int:
     )
     print(f"segmented: {demo.label()}")
     return EXIT_OK
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from demoplan.scene import load_scene
+    from demoplan.study.workcell import run_study
+
+    scene = load_scene(args.scene)
+    report = Path(args.report)
+
+    def run(planner: Planner) -> int:
+        started = time.perf_counter()
+        print(
+            f"The paper's four scenarios in the simulated work cell, '{args.policy}' policy. "
+            "Demonstrations are teleoperated by a scripted person; states come from the camera."
+        )
+        records = run_study(
+            scene, planner, POLICIES[args.policy], report, interference=not args.no_interference
+        )
+        print("")
+        print(f"Summary ({time.perf_counter() - started:.1f} s):")
+        for r in records:
+            print(f"  {r.number}. {r.title}: {r.outcome}")
+        print(f"Report: {report / 'report.md'} and {report / 'log.json'}")
+        return EXIT_OK
+
+    return _with_planner(args.planner, run)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -248,6 +263,18 @@ def build_parser() -> argparse.ArgumentParser:
     demonstrate.add_argument("--seed", type=int, default=0, help="the teacher's randomness")
     demonstrate.add_argument("-o", "--output", required=True, help="recording file (.npz)")
     demonstrate.set_defaults(run=cmd_demonstrate)
+
+    study = sub.add_parser("study", help="the paper's four scenarios, end to end in the work cell")
+    study.add_argument("--policy", choices=sorted(POLICIES), default=Policy.CHANGED.value)
+    study.add_argument("--scene", help="scene file (TOML) with zones A, D, M; default: the paper's")
+    study.add_argument(
+        "--report", default="study-report", help="report folder (default: study-report)"
+    )
+    study.add_argument("--planner", default=DEFAULT_PLANNER, help=planners)
+    study.add_argument(
+        "--no-interference", action="store_true", help="no person moving a block during the swap"
+    )
+    study.set_defaults(run=cmd_study)
 
     scenarios = sub.add_parser("scenarios", help="the paper's four scenarios as a narrative")
     scenarios.add_argument("--policy", choices=sorted(POLICIES), default=Policy.CHANGED.value)

@@ -161,12 +161,15 @@ class Executor:
     def _changes(self, expected: State, seen: State, task: Task) -> str:
         vocab = task.domain.vocabulary
         objects = task.objects
+        # Where blocks are says it all; emptiness and clearness follow from it.
         shown = ("at", "on", "held")
         gone = [a for a in sorted(expected - seen) if a.predicate in shown]
         new = [a for a in sorted(seen - expected) if a.predicate in shown]
+        if not gone and not new:
+            gone, new = sorted(expected - seen), sorted(seen - expected)
         parts = [sentence(a, objects, vocab) for a in new]
-        parts += [f"no longer: {sentence(a, objects, vocab)}" for a in gone]
-        return "; ".join(parts) or "; ".join(str(a) for a in sorted(expected ^ seen))
+        parts += [f"no longer {sentence(a, objects, vocab)}" for a in gone]
+        return "; ".join(parts)
 
 
 def _failure(failure: Failure | None) -> str | None:

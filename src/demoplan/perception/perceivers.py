@@ -94,6 +94,9 @@ class CameraPerceiver:
     def perceive(self) -> State:
         return to_state(self.observations(), self.cell.scene)
 
+    def observations_by_name(self) -> dict[str, Observation]:
+        return {o.name: o for o in self.observations()}
+
     def observations(self) -> list[Observation]:
         started = time.perf_counter()
         rgb, depth = self.cell.render(self.camera, depth=True)

@@ -6,6 +6,8 @@ this reads the colour and the depth buffers of the same pass (half the cost on a
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -67,3 +69,18 @@ class OffscreenCamera:
         if self._gl is not None:
             self._gl.free()
             self._gl = None
+
+
+def write_png(path: Path, rgb: np.ndarray) -> None:
+    """Save an RGB image as PNG, atomically (a reader never sees half a file)."""
+    import cv2
+
+    from demoplan.errors import DemoplanError
+
+    ok, data = cv2.imencode(".png", np.ascontiguousarray(rgb[:, :, ::-1]))
+    if not ok:
+        raise DemoplanError(f"cannot encode the image for {path}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.partial")
+    tmp.write_bytes(data.tobytes())
+    os.replace(tmp, path)

@@ -272,6 +272,25 @@ class SimulatedCell:
                 if elapsed > duration + 6.0:
                     raise MotionFailed(f"the arm did not settle at {goal.round(3).tolist()}")
 
+    def put_block(self, name: str, x: float, y: float, z: float | None = None) -> None:
+        """A person's hand: set a block down at (x, y) on whatever is there, and let it settle.
+        The scene's record of where blocks started is not changed."""
+        import mujoco
+
+        size = self.scene.block(name).size
+        if z is None:
+            others = [
+                p[2] + size / 2
+                for other, (p, _) in self.block_poses().items()
+                if other != name and abs(p[0] - x) < size and abs(p[1] - y) < size
+            ]
+            z = max([self.scene.table.height, *others]) + size / 2 + 0.001
+        adr = self._free[name]
+        self.data.qpos[adr : adr + 7] = [x, y, z, 1, 0, 0, 0]
+        self.data.qvel[self.model.jnt_dofadr[self.model.joint(f"block_{name}_free").id] :][:6] = 0
+        mujoco.mj_forward(self.model, self.data)
+        self.advance(0.3)
+
     def held_block_touches(self) -> bool:
         """Whether the block in the cup is in contact with anything but the cup."""
         if self.held is None:

@@ -55,8 +55,12 @@ def scene(
 
 
 def objects_of(s: State, zones: Sequence[str]) -> dict[str, str]:
-    blocks = {a.args[0] for a in s if a.predicate in ("at", "on")}
-    return {**{b: "block" for b in sorted(blocks)}, **{z: "zone" for z in zones}}
+    """The blocks and zones a state speaks of, and the zones asked for."""
+    blocks = {a.args[0] for a in s if a.predicate in ("at", "on", "held")}
+    seen = {a.args[1] for a in s if a.predicate == "at"} | {
+        a.args[0] for a in s if a.predicate == "empty"
+    }
+    return {**{b: "block" for b in sorted(blocks)}, **{z: "zone" for z in sorted({*zones, *seen})}}
 
 
 class World(Protocol):
