@@ -22,7 +22,7 @@ from demoplan.diagnosis import diagnose, explain
 from demoplan.execution.result import Execution, Outcome, StepRecord
 from demoplan.induction import Demonstration
 from demoplan.perception.perceivers import CameraPerceiver
-from demoplan.planning import Plan, Planner, plan
+from demoplan.planning import Plan, Planner, plan, validate
 from demoplan.planning.base import Step
 from demoplan.robots.base import Robot
 from demoplan.scene.model import Scene
@@ -71,6 +71,7 @@ class Executor:
                 result.explanation = explain(task)
                 return result
             initial = found.plan
+        validate(task, initial)  # never execute a plan the model does not vouch for
         steps = list(initial.steps)
         result.plans.append(steps)
         expected = task.problem.init
