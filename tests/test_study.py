@@ -91,7 +91,7 @@ def test_the_taught_motion_generalises_to_other_blocks_and_zones(
 def test_the_skill_works_in_another_layout(taught: tuple[MoveSkill, object], scene: Scene) -> None:
     skill, _ = taught
     layout = Scene(
-        zones=(Zone("P", 0.45, -0.70), Zone("Q", 0.72, -0.05)),
+        zones=(Zone("P", 0.46, -0.66), Zone("Q", 0.70, -0.12)),
         table=scene.table,
         cameras=scene.cameras,
     )

@@ -62,8 +62,8 @@ class SimulatedCell:
         self._connected = False
         table = scene.table.height
         self.workspace = Workspace(
-            (REACHABLE_X[0] - 0.12, REACHABLE_Y[0] - 0.08, table + 0.0),
-            (REACHABLE_X[1] + 0.04, REACHABLE_Y[1] + 0.06, table + 0.45),
+            (REACHABLE_X[0] - 0.10, REACHABLE_Y[0] - 0.20, table + 0.0),
+            (REACHABLE_X[1] + 0.08, REACHABLE_Y[1] + 0.12, table + 0.45),
         )
 
     # -- lifecycle -----------------------------------------------------------------------

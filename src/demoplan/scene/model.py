@@ -80,13 +80,24 @@ class Camera:
     wrist: bool = False
 
 
-#: The region a top-down suction grasp reaches comfortably (x, y ranges, robot frame).
-REACHABLE_X = (0.38, 0.78)
-REACHABLE_Y = (-0.82, 0.02)
+#: The bounding box of where zone centres may be (x, y ranges, robot frame)...
+REACHABLE_X = (0.40, 0.72)
+REACHABLE_Y = (-0.70, -0.10)
 
 
 def reachable(x: float, y: float) -> bool:
-    return REACHABLE_X[0] <= x <= REACHABLE_X[1] and REACHABLE_Y[0] <= y <= REACHABLE_Y[1]
+    """Whether a block on a zone centred here can be picked and placed top-down.
+
+    Measured in the cell on a 5 cm grid (descent to a block's top from 20 cm above), with a
+    margin: near the robot's body the elbow meets the torso, in the far corner the wrist runs
+    out of range."""
+    if not (REACHABLE_X[0] <= x <= REACHABLE_X[1] and REACHABLE_Y[0] <= y <= REACHABLE_Y[1]):
+        return False
+    if y > -0.20 and x < 0.52:  # the elbow would meet the torso
+        return False
+    if y > -0.45 and x < 0.45:
+        return False
+    return not (y < -0.62 and x > 0.67)  # the far corner
 
 
 @dataclass(frozen=True)
@@ -158,8 +169,10 @@ def validate(scene: Scene) -> None:
             raise ModelError(f"zone {zone.name} at ({zone.x}, {zone.y}) is not on the table")
         if not reachable(zone.x, zone.y):
             raise ModelError(
-                f"zone {zone.name} at ({zone.x}, {zone.y}) is out of the arm's reach: "
-                f"x must be within {REACHABLE_X}, y within {REACHABLE_Y}"
+                f"zone {zone.name} at ({zone.x}, {zone.y}) is out of the arm's reach: zone "
+                f"centres go within x {REACHABLE_X[0]}–{REACHABLE_X[1]}, y {REACHABLE_Y[0]} to "
+                f"{REACHABLE_Y[1]}, and x ≥ 0.52 where y > -0.20 (the torso), x ≥ 0.45 where "
+                "y > -0.45, x ≤ 0.67 where y < -0.62"
             )
     for i, a in enumerate(scene.zones):
         for b in scene.zones[i + 1 :]:

@@ -1,0 +1,208 @@
+"""Plan execution in the work cell, and the wall time of `demoplan study`.
+
+    .venv/bin/python benchmarks/execution.py [--episodes 200] [--studies 3]
+
+* One scripted demonstration (red block D → A in the paper's cell) teaches moveObject: the
+  operator is learned from it (every change counted: the paper's final model) and so is the
+  motion (keyframes).
+* Randomised episodes: a zone layout of 3–6 zones, 1–4 blocks of distinct colours on random
+  zones, a random goal placing each block on another random zone (distinct zones, so it is
+  reachable). The initial state comes from the camera; the plan is validated and executed by the
+  monitoring executor; success means the goal holds in the simulator's true state at the end.
+  Every failure is classified: grasp lost, collision, unreachable (IK), perception error, or a
+  planning failure.
+* The real-time factor of the simulation while executing, and the wall time of the whole
+  `demoplan study` command (median of several runs).
+
+Results go to docs/benchmarks.md, between `<!-- execution:start -->` and `<!-- execution:end -->`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import datetime
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from demoplan.demonstration import demonstrate_move, segment
+from demoplan.execution.executor import Executor
+from demoplan.execution.result import Outcome
+from demoplan.induction import Demonstration, Policy, learn_operator
+from demoplan.perception import CameraPerceiver, PosePerceiver, scene_objects
+from demoplan.planning import make_planner
+from demoplan.robots.sim import SimulatedCell
+from demoplan.scene import COLOURS, Block, Scene, load_scene
+from demoplan.skills import learn_move_skill
+from demoplan.world import Domain, Problem, Task, cell_vocabulary, pos
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from perception import cpu, random_layout, write_section
+
+ROOT = Path(__file__).resolve().parents[1]
+START, END = "<!-- execution:start -->", "<!-- execution:end -->"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--per-layout", type=int, default=10)
+    parser.add_argument("--studies", type=int, default=3, help="runs of `demoplan study` timed")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--output", type=Path, default=ROOT / "docs" / "benchmarks.md")
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    paper = load_scene()
+    vocabulary = cell_vocabulary()
+    planner = make_planner()
+    try:
+        with SimulatedCell(paper) as cell:
+            recording = demonstrate_move(cell, CameraPerceiver(cell), paper, "red_block", "A")
+        demo = segment(recording)
+        skill = learn_move_skill(recording, paper.table.height)
+        anonymous = Demonstration(demo.action, demo.roles, demo.objects, demo.pre, demo.post)
+        operator = learn_operator([anonymous], vocabulary, policy=Policy.CHANGED).operator
+        domain = Domain("cell", vocabulary, (operator,))
+
+        results: collections.Counter[str] = collections.Counter()
+        failures: list[str] = []
+        steps = replans = 0
+        simulated = wall = 0.0
+        done = 0
+        while done < args.episodes:
+            layout = random_layout(rng, paper.cameras, paper.table)
+            with SimulatedCell(layout) as cell:
+                eyes = CameraPerceiver(cell)
+                executor = Executor(
+                    cell, eyes, layout, planner, {"moveObject": skill}, [demo], say=lambda _: None
+                )
+                for _ in range(min(args.per_layout, args.episodes - done)):
+                    scene, goal = random_episode(rng, layout)
+                    cell.reset(scene)
+                    init = eyes.perceive()
+                    truth = PosePerceiver(cell).perceive()
+                    problem = Problem("episode", "cell", scene_objects(scene), init, goal)
+                    task = Task(domain, problem)
+                    started, sim0 = time.perf_counter(), cell.time
+                    if init != truth:
+                        verdict = "perception error"
+                    else:
+                        result = executor.run(task)
+                        steps += len(result.steps)
+                        replans += result.replans
+                        verdict = classify(result, task, PosePerceiver(cell).perceive())
+                    wall += time.perf_counter() - started
+                    simulated += cell.time - sim0
+                    results[verdict] += 1
+                    done += 1
+                    if verdict != "success" and len(failures) < 10:
+                        failures.append(
+                            f"episode {done}: {verdict}: blocks "
+                            f"{[(b.name, b.zone) for b in scene.blocks]}, goal "
+                            f"{' '.join(str(g) for g in goal)}"
+                        )
+            print(f"{done} episodes: {dict(results)}", flush=True)
+    finally:
+        planner.close()
+
+    study_times = time_study(args.studies)
+    success = results["success"] / max(1, done)
+    lines = [
+        START,
+        "## Plan execution in the work cell",
+        "",
+        f"- Date (UTC): {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC",
+        f"- Command: `{' '.join([Path(sys.executable).name, *sys.argv])}`",
+        f"- Machine: {platform.platform()}; {cpu()}; Python {platform.python_version()}",
+        f"- Episodes: {done} over {-(-done // args.per_layout)} random layouts (3–6 zones), 1–4 "
+        f"blocks of distinct colours among {len(COLOURS)}, random goals; seed {args.seed}; "
+        "moveObject learned from one scripted demonstration (operator and motion)",
+        "",
+        "| measure | result | target |",
+        "|---|---:|---:|",
+        f"| plan-execution success rate | {success * 100:.1f} % ({results['success']}/{done}) | "
+        "≥ 99.5 % |",
+        f"| steps executed / replans | {steps} / {replans} | |",
+        f"| real-time factor while executing (incl. planning and perception) | "
+        f"{simulated / wall:.1f}× | ≥ 20× |",
+        f"| `demoplan study` wall time, median of {len(study_times)} | "
+        f"{statistics.median(study_times):.1f} s | ≤ 60 s |",
+        "",
+        "Outcomes: " + ", ".join(f"{k}: {v}" for k, v in sorted(results.items())),
+        "",
+        f"Verdicts: success rate **{'PASS' if success >= 0.995 else 'FAIL'}**, real-time factor "
+        f"**{'PASS' if simulated / wall >= 20 else 'FAIL'}**, study time "
+        f"**{'PASS' if statistics.median(study_times) <= 60 else 'FAIL'}**.",
+        "",
+        "Method: each episode resets the cell to its scene, perceives it with the camera (an "
+        "initial state that differs from the simulator's truth counts as a perception error), "
+        "plans with Fast Downward, validates the plan and executes it with the monitoring "
+        "executor (camera before and after every step, replanning on change). Success is judged "
+        "on the simulator's true state. The study time is `demoplan study` run as a command, "
+        "from start to exit, including building the cell.",
+    ]
+    if failures:
+        lines += ["", "Failed episodes (first ones):", "", *[f"- {f}" for f in failures]]
+    lines.append(END)
+    write_section(args.output, "\n".join(lines), START, END)
+    print("\n".join(lines))
+    return 0
+
+
+def random_episode(rng: np.random.Generator, layout: Scene) -> tuple[Scene, tuple]:  # type: ignore[type-arg]
+    zones = [z.name for z in layout.zones]
+    count = int(rng.integers(1, min(4, len(zones) - 1) + 1))
+    colours = [str(c) for c in rng.permutation(list(COLOURS))[:count]]
+    start = [str(z) for z in rng.permutation(zones)[:count]]
+    goal = [str(z) for z in rng.permutation(zones)[:count]]
+    blocks = [
+        Block(
+            c,
+            zone=z,
+            offset=(float(rng.uniform(-0.01, 0.01)), float(rng.uniform(-0.01, 0.01))),
+            yaw=float(rng.uniform(-30, 30)),
+        )
+        for c, z in zip(colours, start, strict=True)
+    ]
+    atoms = tuple(pos("at", f"{c}_block", z) for c, z in zip(colours, goal, strict=True))
+    return layout.with_blocks(*blocks), atoms
+
+
+def classify(result: object, task: Task, truth: frozenset) -> str:  # type: ignore[type-arg]
+    from demoplan.execution.result import Execution
+
+    assert isinstance(result, Execution)
+    if task.goal_reached(truth):
+        return "success"
+    if result.outcome is Outcome.NO_PLAN:
+        return "no plan"
+    if result.failure:
+        return result.failure
+    if result.final_state != truth:
+        return "perception error"
+    return result.outcome.value
+
+
+def time_study(runs: int) -> list[float]:
+    times = []
+    for _ in range(runs):
+        with tempfile.TemporaryDirectory() as tmp:
+            started = time.perf_counter()
+            subprocess.run(
+                [str(Path(sys.executable).with_name("demoplan")), "study", "--report", f"{tmp}/r"],
+                check=True,
+                capture_output=True,
+            )
+            times.append(time.perf_counter() - started)
+    return times
+
+
+if __name__ == "__main__":
+    sys.exit(main())
