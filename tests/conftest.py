@@ -7,6 +7,8 @@ from collections.abc import Iterator
 import pytest
 
 from demoplan.planning import Planner, make_planner
+from demoplan.robots.sim import SimulatedCell
+from demoplan.scene import Scene, load_scene
 from demoplan.world import Vocabulary, cell_vocabulary
 
 
@@ -22,3 +24,16 @@ def planner() -> Iterator[Planner]:
 @pytest.fixture(scope="session")
 def vocab() -> Vocabulary:
     return cell_vocabulary(("red", "blue", "green", "yellow"))
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    """The paper's cell layout."""
+    return load_scene()
+
+
+@pytest.fixture(scope="module")
+def cell(scene: Scene) -> Iterator[SimulatedCell]:
+    """One simulated cell per test module (building one takes about a second)."""
+    with SimulatedCell(scene) as c:
+        yield c

@@ -3,7 +3,6 @@ demonstrations from teleoperated motion, scene files."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -17,22 +16,11 @@ from demoplan.induction import Policy, learn_operator
 from demoplan.perception import CameraPerceiver, PosePerceiver
 from demoplan.robots import UnreachableTarget
 from demoplan.robots.sim import SimulatedCell
-from demoplan.scene import Block, Scene, load_scene, parse_scene
+from demoplan.scene import Block, Scene, parse_scene
 from demoplan.world import cell_vocabulary
 from demoplan.world.language import operator_sentences
 
 pytestmark = pytest.mark.slow
-
-
-@pytest.fixture(scope="module")
-def scene() -> Scene:
-    return load_scene()
-
-
-@pytest.fixture(scope="module")
-def cell(scene: Scene) -> Iterator[SimulatedCell]:
-    with SimulatedCell(scene) as c:
-        yield c
 
 
 def pick_and_place(

@@ -10,9 +10,9 @@ from demoplan.diagnosis import SuggestionKind, diagnose, explain
 from demoplan.induction import AddEffect, AddPrecondition, Lift, Policy, learn_operator
 from demoplan.planning import Outcome, Planner, plan
 from demoplan.study.paper import BLUE, RED, PaperStudy, scene
-from demoplan.world import Atom, Domain, Operator, Param, Problem, Task, Vocabulary, pos, simulate
+from demoplan.world import Atom, Domain, Operator, Problem, Task, Vocabulary, pos, simulate
 from demoplan.world.language import operator_sentences
-from helpers import move_demo
+from helpers import MOVE_OBJECT, move_demo
 
 
 def task_for(
@@ -115,13 +115,7 @@ def test_scenario_3_occupied_arrival_zone_is_diagnosed(vocab: Vocabulary, planne
     assert "  - moveObject needs 'zone A is empty'; zone A is not empty" in explain(task).lines()
 
 
-PAPER_FINAL = Operator(
-    "moveObject",
-    (Param("obj", "block"), Param("from", "zone"), Param("to", "zone")),
-    frozenset({pos("at", "?obj", "?from"), pos("empty", "?to")}),
-    frozenset({Atom("at", ("?obj", "?to")), Atom("empty", ("?from",))}),
-    frozenset({Atom("at", ("?obj", "?from")), Atom("empty", ("?to",))}),
-)
+PAPER_FINAL = MOVE_OBJECT  # the paper's final model, with the deletes Program 1 forgets
 
 
 def test_scenario_4_swap_via_a_third_zone_in_three_steps(

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -17,24 +16,13 @@ from demoplan.induction import Lift, Policy, learn_operator
 from demoplan.perception import CameraPerceiver, PosePerceiver, scene_objects
 from demoplan.planning import Plan, Planner
 from demoplan.robots.sim import SimulatedCell
-from demoplan.scene import Block, Scene, Zone, load_scene
+from demoplan.scene import Block, Scene, Zone
 from demoplan.skills import MoveSkill, learn_move_skill, perform_move
 from demoplan.study.workcell import run_study
 from demoplan.world import Domain, Problem, Task, cell_vocabulary, pos
 
 pytestmark = pytest.mark.slow
 VOCAB = cell_vocabulary()
-
-
-@pytest.fixture(scope="module")
-def scene() -> Scene:
-    return load_scene()
-
-
-@pytest.fixture(scope="module")
-def cell(scene: Scene) -> Iterator[SimulatedCell]:
-    with SimulatedCell(scene) as c:
-        yield c
 
 
 @pytest.fixture(scope="module")

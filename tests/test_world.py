@@ -31,16 +31,10 @@ from demoplan.world.serialize import (
     vocabulary_from_json,
     vocabulary_to_json,
 )
-from helpers import move_demo
+from helpers import MOVE_OBJECT, move_demo
 
 OBJECTS = {"red_block": "block", "blue_block": "block", "A": "zone", "D": "zone"}
-MOVE = Operator(
-    "moveObject",
-    (Param("obj", "block"), Param("from", "zone"), Param("to", "zone")),
-    frozenset({pos("at", "?obj", "?from"), pos("empty", "?to")}),
-    frozenset({Atom("at", ("?obj", "?to")), Atom("empty", ("?from",))}),
-    frozenset({Atom("at", ("?obj", "?from")), Atom("empty", ("?to",))}),
-)
+MOVE = MOVE_OBJECT
 
 
 def test_sentences_use_templates_and_object_phrases(vocab: Vocabulary) -> None:
