@@ -185,6 +185,8 @@ GOOD = (Path(__file__).parents[1] / "src/demoplan/scene/data/paper.toml").read_t
         (('zone = "M"', 'zone = "Q"'), "blue_block is on zone 'Q'; zones: A, D, M"),
         (("height = 0.75", "height = 0.75\ncolor = 3"), "unknown key 'color' in [table]"),
         (("fovy = 45", "fovy = [45"), "not valid TOML"),
+        (("fovy = 45", "fovy = 200"), "camera overhead: fovy 200.0° is outside 1–150°"),
+        (("wrist = true", 'wrist = "no"'), "camera wrist must be true or false"),
     ],
 )
 def test_bad_scene_files_name_the_line(
@@ -243,3 +245,13 @@ def test_levels_from_heights_including_a_hidden_middle_block() -> None:
         "orange_block": (3, "green_block"),
         "red_block": (None, None),
     }
+
+
+def test_a_scene_may_leave_the_table_out_and_must_name_its_perception_camera() -> None:
+    zones = '[[zones]]\nname = "A"\nx = 0.62\ny = -0.55\n'
+    camera = (
+        '[[cameras]]\nname = "overhead"\npos = [1.2, -0.35, 1.6]\ntarget = [0.6, -0.35, 0.75]\n'
+    )
+    assert parse_scene(zones + camera).table.height == 0.75
+    with pytest.raises(InputError, match="perception camera 'overhead' is not among the cameras"):
+        parse_scene(zones)

@@ -119,26 +119,40 @@ def test_learn_writes_a_domain_and_uses_failed_transitions(
     assert ":negative-preconditions" in learned
 
 
-def test_learning_nothing_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    skeleton = SKELETON.replace(
-        "(:action moveObject",
-        "(:action moveObject :parameters (?obj - block ?from - zone ?to - zone))\n  (:action other",
-    )
+def test_an_action_the_skeleton_lacks_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     (tmp_path / "skeleton.pddl").write_text(SKELETON.replace("moveObject", "other"))
     (tmp_path / "p1.pddl").write_text(PROBLEM)
     (tmp_path / "p1.trajectory").write_text(TRAJECTORY)
-    assert skeleton
+    code, _, err = run(
+        ["learn", str(tmp_path / "skeleton.pddl"), str(tmp_path / "p1.trajectory"),
+         "-o", str(tmp_path / "out.pddl")],
+        capsys,
+    )  # fmt: skip
+    assert code == 2 and "unknown action 'moveObject'" in err and "p1.trajectory:2" in err
+
+
+def test_learning_nothing_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "skeleton.pddl").write_text(SKELETON)
+    (tmp_path / "p1.pddl").write_text(PROBLEM)
+    only_failures = (
+        "((:init (at r D) (at g A) (empty M))\n(operator: (moveObject g A D))\n"
+        "(:transition_status failure)\n(:state (at r D) (at g A) (empty M))\n)\n"
+    )
+    (tmp_path / "p1.trajectory").write_text(only_failures)
+    out_file = tmp_path / "out.pddl"
     code, _, err = run(
         [
             "learn",
             str(tmp_path / "skeleton.pddl"),
             str(tmp_path / "p1.trajectory"),
             "-o",
-            str(tmp_path / "out.pddl"),
+            str(out_file),
         ],
         capsys,
     )
-    assert code == 2 and "unknown action 'moveObject'" in err and "p1.trajectory:2" in err
+    assert code == 1 and "nothing learned" in err and not out_file.exists()
 
 
 @pytest.mark.parametrize(
@@ -272,3 +286,94 @@ def test_a_timeout_is_no_plan_with_advice(
     code, out, err = run(["plan", str(domain), str(problem), "--timeout", "0.05"], capsys)
     assert code == 1 and out == ""
     assert err == "no plan within 0.05 s (fast-downward); try a larger --timeout\n"
+
+
+@pytest.mark.parametrize("value", ["-1", "nan", "inf", "soon"])
+def test_a_bad_timeout_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], value: str
+) -> None:
+    domain, problem = files(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(["plan", str(domain), str(problem), "--timeout", value])
+    assert exc.value.code == 2 and capsys.readouterr().err.count("\n") == 1
+
+
+def test_unwritable_outputs_are_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "skeleton.pddl").write_text(SKELETON)
+    (tmp_path / "p1.pddl").write_text(PROBLEM)
+    (tmp_path / "p1.trajectory").write_text(TRAJECTORY)
+    code, _, err = run(
+        [
+            "learn",
+            str(tmp_path / "skeleton.pddl"),
+            str(tmp_path / "p1.trajectory"),
+            "-o",
+            str(tmp_path),
+        ],
+        capsys,
+    )
+    assert code == 2 and "is a folder" in err and err.count("\n") == 1
+
+
+def test_a_binary_trajectory_is_bad_input(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "skeleton.pddl").write_text(SKELETON)
+    (tmp_path / "p1.pddl").write_text(PROBLEM)
+    (tmp_path / "p1.trajectory").write_bytes(b"\xff\xfe(")
+    code, _, err = run(
+        [
+            "learn",
+            str(tmp_path / "skeleton.pddl"),
+            str(tmp_path / "p1.trajectory"),
+            "-o",
+            str(tmp_path / "o.pddl"),
+        ],
+        capsys,
+    )
+    assert code == 2 and "p1.trajectory: cannot read it" in err
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "expected"),
+    [
+        (
+            "(define (domain x)\n  (:requirements :strips :typing)\n  (:types b z)\n"
+            "  (:predicates (at ?b - b ?z - z)\n   (at ?b - b))\n)\n",
+            5,
+            "predicate 'at' is declared twice (first on line 4)",
+        ),
+        (
+            "(define (domain x)\n  (:requirements :strips :typing)\n  (:types b z)\n"
+            "  (:predicates (at ?b - b ?z - z) (empty ?z - z))\n  (:action a\n"
+            "   :parameters (?o - b ?t - z)\n   ; empty ?o would be a block\n"
+            "   :precondition (empty ?o)\n   :effect (at ?o ?t)))\n",
+            8,
+            "'?o' is a b, but 'empty' expects a z",
+        ),
+        (
+            "(define (domain x)\n  (:requirements :strips)\n  (:predicates (p ?x))\n"
+            "  (:action a :parameters (?x ?y)\n   :precondition (not (= ?x ?y)) :effect (p ?x)))\n",
+            5,
+            "needs :equality; add it to the domain's :requirements",
+        ),
+    ],
+)
+def test_domain_errors_point_at_the_right_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, line: int, expected: str
+) -> None:
+    _, problem = files(tmp_path)
+    bad = tmp_path / "bad.pddl"
+    bad.write_text(text)
+    code, _, err = run(["plan", str(bad), str(problem)], capsys)
+    assert code == 2 and err.startswith(f"demoplan: error: {bad}:{line}: ") and expected in err, err
+
+
+def test_explain_after_a_timeout_says_so(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    domain, problem = files(tmp_path, 30)
+    code, out, _ = run(["explain", str(domain), str(problem), "--timeout", "0.05"], capsys)
+    assert code == 1 and "found no plan within 0.05 s; try a larger --timeout" in out

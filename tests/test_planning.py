@@ -142,3 +142,12 @@ def test_plan_names_are_mapped_back_to_the_models_spelling(planner: Planner) -> 
     assert result.plan is not None
     assert all(name == "moveObject" for name, _ in result.plan.steps)
     assert result.plan.ipc().startswith("(moveObject ")
+
+
+def test_a_call_interrupted_between_request_and_reply_does_not_poison_the_next(
+    planner: Planner,
+) -> None:
+    with pytest.raises(ValueError):
+        plan(rearrangement(3), planner, timeout=-1.0)  # select() refuses it after the request
+    result = plan(rearrangement(3), planner)
+    assert result.solved and result.plan is not None and len(result.plan) == 4

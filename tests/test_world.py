@@ -152,3 +152,16 @@ def test_malformed_json_is_a_clear_error() -> None:
         state_from_json([["at", 3]])
     with pytest.raises(ModelError, match="a demonstration needs 'action'"):
         Demonstration.from_json({"roles": []})
+
+
+def test_the_symbolic_core_imports_no_simulator() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, demoplan.cli, demoplan.study.paper, demoplan.diagnosis, demoplan.planning;"
+        "heavy = [m for m in ('mujoco', 'mink', 'cv2', 'unified_planning') if m in sys.modules];"
+        "print(heavy); sys.exit(1 if heavy else 0)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr

@@ -6,15 +6,15 @@ Exit codes: 0 success, 1 no plan / nothing learned, 2 bad input (one line on std
 from __future__ import annotations
 
 import argparse
-import os
+import math
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
 from demoplan.errors import DemoplanError
+from demoplan.files import write_atomically
 from demoplan.induction import POLICIES, Policy, learn_domain
 from demoplan.planning import DEFAULT_PLANNER, PLANNERS, Outcome, Planner, make_planner, plan
 from demoplan.world.cell import cell_vocabulary
@@ -22,23 +22,22 @@ from demoplan.world.cell import cell_vocabulary
 EXIT_OK, EXIT_NO_RESULT, EXIT_BAD_INPUT = 0, 1, 2
 
 
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number of seconds") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(
+            f"a timeout must be a positive number of seconds, not {text}"
+        )
+    return value
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         # One line, like every other bad-input error (argparse's default adds a usage block).
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def write_atomically(path: Path, text: str) -> None:
-    """Write next to the target and rename, so an existing file is never left half-written."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _err(message: str) -> None:
@@ -116,13 +115,18 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
     def run(planner: Planner) -> int:
         result = plan(task, planner, timeout=args.timeout)
-        if result.outcome is Outcome.TIMEOUT:
-            print(f"The planner found no plan within {args.timeout:g} s; the reachability check:")
         if result.solved:
             assert result.plan is not None
             print(f"There is a plan of {len(result.plan)} step(s); nothing to explain.")
             return EXIT_OK
-        for line in explain(task).lines():
+        explanation = explain(task)
+        if result.outcome is Outcome.TIMEOUT and explanation.interference:
+            print(
+                f"Every goal fact is reachable, but the planner found no plan within "
+                f"{args.timeout:g} s; try a larger --timeout."
+            )
+            return EXIT_NO_RESULT
+        for line in explanation.lines():
             print(line)
         return EXIT_NO_RESULT
 
@@ -178,8 +182,12 @@ def cmd_demonstrate(args: argparse.Namespace) -> int:
     from demoplan.scene import load_scene
 
     scene = load_scene(args.scene)
-    scene.block(args.block)
+    block = scene.block(args.block)
     scene.zone(args.to)
+    if scene.support_of(block).name == args.to:
+        raise DemoplanError(f"{args.block} is already on zone {args.to}; pick another zone")
+    if Path(args.output).is_dir():
+        raise DemoplanError(f"{args.output} is a folder; give a file name for the recording")
     with open_cell(scene) as cell:
         recording = demonstrate_move(
             cell, CameraPerceiver(cell), scene, args.block, args.to, seed=args.seed
@@ -241,7 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
         command.add_argument("domain")
         command.add_argument("problem")
         command.add_argument("--planner", default=DEFAULT_PLANNER, help=planners)
-        command.add_argument("--timeout", type=float, default=60.0, help="seconds (default 60)")
+        command.add_argument("--timeout", type=_seconds, default=60.0, help="seconds (default 60)")
         if name == "plan":
             command.add_argument("--optimal", action="store_true", help="shortest plan")
         command.set_defaults(run=run)

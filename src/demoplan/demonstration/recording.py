@@ -6,6 +6,7 @@ observations, zones) as a JSON document in the `meta` entry.
 
 from __future__ import annotations
 
+import io
 import json
 import zipfile
 from collections.abc import Sequence
@@ -16,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from demoplan.errors import InputError
+from demoplan.files import write_atomically
 from demoplan.perception.observe import Observation
 from demoplan.robots.base import Robot
 from demoplan.scene.model import Zone
@@ -60,19 +62,17 @@ class Recording:
             "zones": [asdict(z) for z in self.zones],
             "meta": self.meta,
         }
-        tmp = path.with_name(f".{path.name}.partial")
-        with open(tmp, "wb") as handle:
-            np.savez_compressed(
-                handle,
-                t=self.t,
-                ee_position=self.ee_position,
-                ee_rotation=self.ee_rotation,
-                joints=self.joints,
-                suction=self.suction,
-                meta=np.array(json.dumps(meta)),
-            )
-        tmp.replace(path)  # never a half-written demonstration under the real name
-        return path
+        buffer = io.BytesIO()
+        np.savez_compressed(
+            buffer,
+            t=self.t,
+            ee_position=self.ee_position,
+            ee_rotation=self.ee_rotation,
+            joints=self.joints,
+            suction=self.suction,
+            meta=np.array(json.dumps(meta)),
+        )
+        return write_atomically(path, buffer.getvalue())
 
     @classmethod
     def load(cls, path: str | Path) -> Recording:

@@ -90,10 +90,6 @@ def segment(recording: Recording, source: str = "") -> Demonstration:
         post=recording.after,
         manipulated="obj",
         source=source or "recorded demonstration",
-        extra={
-            "grasp_time": float(recording.t[parts.grasp]),
-            "release_time": float(recording.t[parts.release]),
-        },
     )
 
 

@@ -1,4 +1,4 @@
-"""Teleoperation: how a person (or the web studio, or the scripted teacher) drives the arm.
+"""Teleoperation: how a person (through a user interface, or the scripted teacher) drives the arm.
 
 Commands move the suction cup's target by small steps or at a velocity; the cup stays pointing
 down; the vacuum toggles. Targets outside the workspace are refused (`UnreachableTarget`).

@@ -24,7 +24,7 @@ from demoplan.induction.edits import (
 )
 from demoplan.induction.evidence import AtomEvidence, candidate_atoms, evidence
 from demoplan.world.language import literal_sentence, negate, sentence
-from demoplan.world.model import Atom, Literal, State, Vocabulary, is_variable
+from demoplan.world.model import EQUALITY, Atom, Literal, State, Vocabulary, is_variable
 from demoplan.world.task import Operator
 
 
@@ -103,7 +103,6 @@ def diagnose(
     missed = sorted(predicted - observed)
     surprising = sorted(observed - predicted)
     involved = {a for atom in [*missed, *surprising] for a in atom.args}
-    here = {**objects}
 
     suggestions: list[Suggestion] = []
     suggestions += _missing_preconditions(
@@ -121,8 +120,8 @@ def diagnose(
     return Diagnosis(
         step=step,
         failed=failed,
-        expected_not_observed=tuple(sentence(a, here, vocabulary) for a in missed),
-        unexpected=tuple(sentence(a, here, vocabulary) for a in surprising),
+        expected_not_observed=tuple(sentence(a, objects, vocabulary) for a in missed),
+        unexpected=tuple(sentence(a, objects, vocabulary) for a in surprising),
         suggestions=tuple(suggestions),
     )
 
@@ -141,7 +140,7 @@ def _missing_preconditions(
     for atom, ev in table.items():
         if ev.demos == 0:
             continue
-        for positive in (True, False) if negative or atom.predicate == "=" else (True,):
+        for positive in (True, False) if negative or atom.predicate == EQUALITY else (True,):
             lit = Literal(atom, positive)
             always = ev.held_before == ev.demos if positive else ev.held_before == 0
             if not always or lit in op.preconditions:
@@ -174,7 +173,7 @@ def _missing_effects(
     out = []
     for atom, ev in table.items():
         ground = atom.substitute(binding)
-        if atom.predicate == "=":
+        if atom.predicate == EQUALITY:
             continue
         if ev.always_added and atom not in op.add:
             seen_now = ground in observed and ground not in pre

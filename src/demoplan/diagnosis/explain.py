@@ -40,7 +40,6 @@ def relaxed_reachability(task: Task) -> Reachability:
     false: set[Atom] = set()
     pending = list(task.ground_actions())
     changed = True
-    reach = Reachability(frozenset(true), frozenset(), init)
     while changed:
         changed = False
         reach = Reachability(frozenset(true), frozenset(false), init)

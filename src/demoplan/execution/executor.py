@@ -60,7 +60,7 @@ class Executor:
         self,
         task: Task,
         initial: Plan | None = None,
-        max_replans: int = 3,
+        max_replans: int = 10,
         between_steps: BetweenSteps | None = None,
     ) -> Execution:
         """Execute `initial` (a plan validated for `task`) or a plan found now."""
@@ -73,7 +73,7 @@ class Executor:
             initial = found.plan
         validate(task, initial)  # never execute a plan the model does not vouch for
         steps = list(initial.steps)
-        result.plans.append(steps)
+        result.plans.append(list(steps))
         expected = task.problem.init
         index = 0
         while steps:
@@ -84,20 +84,12 @@ class Executor:
                 changes = self._changes(expected, seen, task)
                 self.say(f"    The scene changed: {changes}. Replanning from what I see.")
                 result.messages.append(f"scene changed before step {index + 1}: {changes}")
-                if result.replans >= max_replans:
-                    result.outcome = Outcome.GOAL_NOT_REACHED
-                    result.final_state = seen
-                    return result
-                result.replans += 1
                 task = _from(task, seen)
-                again = plan(task, self.planner)
-                if not again.solved or again.plan is None:
-                    result.explanation = explain(task)
+                replanned = self._replan(task, result, max_replans)
+                if replanned is None:
                     result.final_state = seen
                     return result
-                steps = list(again.plan.steps)
-                result.plans.append(steps)
-                self.say(f"    New plan, validated: {' '.join(_text(s) for s in steps)}")
+                steps = replanned
                 expected = seen
                 if not steps:
                     break
@@ -119,11 +111,15 @@ class Executor:
                 side = self._changes(record.predicted, record.observed, task)
                 self.say(f"    Also changed, not predicted: {side}.")
                 result.messages.append(f"after {record.text}: not predicted: {side}")
-                # Continue from what is there; the next perception check replans if needed.
+                # Go on from what is there, with a plan made for it.
                 task = _from(task, record.observed)
                 expected = record.observed
-                again = plan(task, self.planner)
-                steps = list(again.plan.steps) if again.solved and again.plan else steps
+                if steps:
+                    replanned = self._replan(task, result, max_replans)
+                    if replanned is None:
+                        result.final_state = record.observed
+                        return result
+                    steps = replanned
             else:
                 expected = record.predicted
         final = self.perceiver.perceive()
@@ -131,6 +127,26 @@ class Executor:
         reached = task.goal_reached(final)
         result.outcome = Outcome.SUCCESS if reached else Outcome.GOAL_NOT_REACHED
         return result
+
+    def _replan(self, task: Task, result: Execution, max_replans: int) -> list[Step] | None:
+        """A validated plan from the task's (perceived) initial state, or `None` — with the
+        outcome set — when the replanning budget is spent or there is no plan."""
+        if result.replans >= max_replans:
+            result.outcome = Outcome.GOAL_NOT_REACHED
+            result.messages.append(f"gave up after {max_replans} replans")
+            return None
+        result.replans += 1
+        found = plan(task, self.planner)
+        if not found.solved or found.plan is None:
+            result.outcome = Outcome.NO_PLAN
+            result.explanation = explain(task)
+            return None
+        steps = list(found.plan.steps)
+        result.plans.append(list(steps))
+        self.say(
+            f"    New plan, validated: {' '.join(_text(s) for s in steps) or '(nothing to do)'}"
+        )
+        return steps
 
     def _step(self, task: Task, step: Step, before: State) -> StepRecord:
         name, args = step

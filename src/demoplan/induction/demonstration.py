@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
 
@@ -31,12 +31,10 @@ class Demonstration:
     succeeded: bool = True
     manipulated: str | None = None
     source: str = ""
-    extra: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "objects", MappingProxyType(dict(self.objects)))
         object.__setattr__(self, "roles", tuple((r, o) for r, o in self.roles))
-        object.__setattr__(self, "extra", MappingProxyType(dict(self.extra)))
         names = [r for r, _ in self.roles]
         if len(set(names)) != len(names):
             raise ModelError(f"demonstration of '{self.action}' repeats a role: {names}")

@@ -30,18 +30,19 @@ from demoplan.world.model import (
 from demoplan.world.task import Domain, Operator, Problem, Task
 
 T = TypeVar("T")
+SUPPORTED_REQUIREMENTS = frozenset({"strips", "typing", "negative-preconditions", "equality"})
 
 
 def read_domain(path: str | Path, language: Vocabulary | None = None) -> Domain:
     """Read a domain file. `language` supplies sentence templates and type phrases for
     predicates and types of the same name and signature (e.g. the work cell's)."""
     path = Path(path)
-    return _read_domain(_read_text(path), path, language)
+    return _read_domain(read_text(path), path, language)
 
 
 def read_problem(path: str | Path, domain: Domain) -> Problem:
     path = Path(path)
-    text = _read_text(path)
+    text = read_text(path)
     problem = _read_problem(text, path)
     if problem.domain.lower() != domain.name.lower():
         line = _line_of(text, problem.domain)
@@ -113,17 +114,20 @@ def _skeleton_bodies_and_order(text: str, path: Path) -> tuple[str, _SourceOrder
     inserts: list[tuple[int, int, str]] = []
     predicates: list[str] = []
     actions: list[str] = []
+    lines: dict[tuple[str, str], int] = {}
     for expr in exprs:
         for item in expr.items if isinstance(expr, SList) else ():
             if not isinstance(item, SList):
                 continue
             if item.head() == ":predicates":
-                predicates += [p.head() for p in item.items[1:] if isinstance(p, SList)]
+                for declared in item.items[1:]:
+                    if isinstance(declared, SList):
+                        _once(declared.head(), "predicate", declared.line, predicates, lines, path)
             if item.head() != ":action":
                 continue
             words = [x.text.lower() if isinstance(x, Symbol) else "" for x in item.items]
             if len(words) > 1:
-                actions.append(words[1])
+                _once(words[1], "action", item.line, actions, lines, path)
             if ":precondition" not in words:
                 at = _after_parameters(item, words)
                 inserts.append((at, 0, " :precondition (and)"))
@@ -133,6 +137,16 @@ def _skeleton_bodies_and_order(text: str, path: Path) -> tuple[str, _SourceOrder
     for offset, _, insert in sorted(inserts, reverse=True):
         text = text[:offset] + insert + text[offset:]
     return text, _SourceOrder(tuple(predicates), tuple(actions))
+
+
+def _once(
+    name: str, kind: str, line: int, seen: list[str], lines: dict[tuple[str, str], int], path: Path
+) -> None:
+    if name in seen:
+        first = lines[(kind, name)]
+        raise InputError(path, line, f"{kind} '{name}' is declared twice (first on line {first})")
+    seen.append(name)
+    lines[(kind, name)] = line
 
 
 def _after_parameters(action: SList, words: list[str]) -> int:
@@ -150,7 +164,7 @@ class _Unsupported(Exception):
         self.near = near
 
 
-def _read_text(path: Path) -> str:
+def read_text(path: Path) -> str:
     try:
         return path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -191,11 +205,18 @@ def _semantic_error(exc: BaseException, path: Path, text: str) -> InputError:
     message = str(exc)
     missing = re.search(r":([\w-]+) not found", message)
     if missing and missing.group(1) in _CONSTRUCTS:
-        keyword = _CONSTRUCTS[missing.group(1)]
+        requirement, keyword = missing.group(1), _CONSTRUCTS[missing.group(1)]
+        line = _line_of_construct(text, keyword)
+        if requirement in SUPPORTED_REQUIREMENTS:
+            return InputError(
+                path,
+                line,
+                f"'({keyword} ...)' needs :{requirement}; add it to the domain's :requirements",
+            )
         return InputError(
             path,
-            _line_of_construct(text, keyword),
-            f"'({keyword} ...)' needs :{missing.group(1)}, which demoplan does not support; "
+            line,
+            f"'({keyword} ...)' needs :{requirement}, which demoplan does not support; "
             "use a conjunction of literals",
         )
     return InputError(path, _line_of(text, message), _clean(message))
@@ -258,12 +279,20 @@ def _clean(message: str) -> str:
 
 
 def _line_of(text: str, message: str) -> int | None:
-    """The first line mentioning a quoted or parenthesised name from the message."""
+    """The line a message points at: an atom it quotes, else the first name it mentions;
+    comments are not searched."""
+    lines = [line.split(";", 1)[0] for line in text.splitlines()]
+    for atom in re.findall(r"\(([^()\s]+)((?:\s+[^()\s]+)*)\)", message):
+        words = [atom[0], *atom[1].split()]
+        pattern = r"\(\s*" + r"\s+".join(re.escape(w) for w in words) + r"\s*\)"
+        for number, line in enumerate(lines, 1):
+            if re.search(pattern, line, re.IGNORECASE):
+                return number
     for name in re.findall(r"'([^']+)'|\b(\w[\w\-]*)\b", message):
         word = name[0] or name[1]
         if len(word) < 2 or word.lower() in {"the", "is", "not", "of", "a", "an", "and"}:
             continue
-        for number, line in enumerate(text.splitlines(), 1):
+        for number, line in enumerate(lines, 1):
             if re.search(rf"(?<![\w\-?]){re.escape(word)}(?![\w\-])", line, re.IGNORECASE):
                 return number
     return None
@@ -277,7 +306,7 @@ def _tag(type_tags: Iterable[str]) -> str:
 
 
 def _domain(parsed: Any, language: Vocabulary | None, order: _SourceOrder) -> Domain:
-    allowed = {"strips", "typing", "negative-preconditions", "equality"}
+    allowed = SUPPORTED_REQUIREMENTS
     reqs = {str(r).lstrip(":") for r in parsed.requirements}
     extra = sorted(reqs - allowed)
     if extra:
@@ -390,6 +419,6 @@ def read_task(
     try:
         return Task(domain, problem)
     except DemoplanError as exc:
-        text = _read_text(Path(problem_path))
+        text = read_text(Path(problem_path))
         near = exc.name if isinstance(exc, UnknownNameError) else str(exc)
         raise InputError(problem_path, _line_of(text, f"'{near}'"), str(exc)) from None

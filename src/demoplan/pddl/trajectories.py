@@ -15,7 +15,7 @@ from pathlib import Path
 
 from demoplan.errors import DemoplanError, InputError
 from demoplan.induction.demonstration import Demonstration
-from demoplan.pddl.reader import read_problem
+from demoplan.pddl.reader import read_problem, read_text
 from demoplan.pddl.sexpr import SExpr, SList, Symbol, parse_sexprs
 from demoplan.world.model import Atom, State
 from demoplan.world.task import Domain, Task
@@ -38,15 +38,13 @@ def read_trajectory(
     path: str | Path, domain: Domain, problem_path: Path | None = None
 ) -> list[Demonstration]:
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(path, None, f"cannot read it: {exc}") from None
-    problem = read_problem(problem_path or companion_problem(path), domain)
+    text = read_text(path)
+    problem_path = problem_path or companion_problem(path)
+    problem = read_problem(problem_path, domain)
     try:
         task = Task(domain, problem)
     except DemoplanError as exc:
-        raise InputError(problem_path or companion_problem(path), None, str(exc)) from None
+        raise InputError(problem_path, None, str(exc)) from None
     exprs = parse_sexprs(text, path)
     if len(exprs) != 1 or not isinstance(exprs[0], SList):
         line = exprs[1].line if len(exprs) > 1 else 1
@@ -59,7 +57,8 @@ def read_trajectory(
 def _transitions(items: list[SExpr], task: Task, path: Path) -> list[Demonstration]:
     demos: list[Demonstration] = []
     current: State | None = None
-    pending: tuple[SList, bool] | None = None  # the action awaiting its next state, success
+    # The action awaiting its next state: its call, whether it succeeded, whether that was said.
+    pending: tuple[SList, bool, bool] | None = None
     for item in items:
         if not isinstance(item, SList):
             raise InputError(
@@ -68,9 +67,7 @@ def _transitions(items: list[SExpr], task: Task, path: Path) -> list[Demonstrati
         head = item.head()
         if head in (":init", ":state"):
             s = _state(item, task, path)
-            if pending is not None:
-                if current is None:
-                    raise InputError(path, pending[0].line, "an action before any state")
+            if pending is not None and current is not None:
                 demos.append(_demonstration(pending[0], current, s, pending[1], task, path))
                 pending = None
             current = s
@@ -87,11 +84,13 @@ def _transitions(items: list[SExpr], task: Task, path: Path) -> list[Demonstrati
                 )
             if len(item.items) != 2 or not isinstance(item.items[1], SList):
                 raise InputError(path, item.line, "expected (operator: (name arg ...))")
-            pending = (item.items[1], True)
+            pending = (item.items[1], True, False)
         elif head == ":transition_status":
             if pending is None:
                 raise InputError(path, item.line, "a transition status with no action before it")
-            pending = (pending[0], _status(item, path))
+            if pending[2]:
+                raise InputError(path, item.line, "a second transition status for the same action")
+            pending = (pending[0], _status(item, path), True)
         else:
             raise InputError(
                 path,

@@ -12,7 +12,6 @@ class Outcome(Enum):
     #: The planner proved, or its complete search concluded, that no plan exists.
     UNSOLVABLE = "unsolvable"
     TIMEOUT = "timeout"
-    ERROR = "error"
 
 
 Step = tuple[str, tuple[str, ...]]

@@ -20,12 +20,6 @@ from demoplan.planning.worker import Worker
 _GRACE = 2.0
 
 
-def installed_engines() -> list[str]:
-    from unified_planning.shortcuts import get_environment
-
-    return sorted(get_environment().factory.engines)
-
-
 def up_solve(request: tuple[str, str, str, bool, float | None]) -> tuple[str, list[Any], str]:
     # Engines print banners and progress and warn that they ignore timeouts (the worker bounds
     # them); keep all of it off the user's terminal: the log is returned instead.

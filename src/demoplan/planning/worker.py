@@ -93,6 +93,11 @@ class Worker:
         except (EOFError, BrokenPipeError, pickle.UnpicklingError):
             self.close(kill=True)
             raise PlanningError(f"{self._name} stopped unexpectedly") from None
+        except BaseException:
+            # Interrupted between request and reply: the helper's next answer would be this
+            # request's, so it cannot be trusted with another.
+            self.close(kill=True)
+            raise
         if reply[0] == "error":
             raise PlanningError(f"{self._name} failed: {reply[1]}")
         return reply[1]

@@ -1,5 +1,5 @@
 """What demoplan needs from a robot. The simulated cell implements it; a driver for a real arm
-would too. Use it as `with robot: ...` so it is always released."""
+would too. Whoever opens a robot closes it (`try`/`finally`, or `with SimulatedCell(...)`)."""
 
 from __future__ import annotations
 

@@ -6,7 +6,6 @@ this reads the colour and the depth buffers of the same pass (half the cost on a
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
@@ -72,15 +71,13 @@ class OffscreenCamera:
 
 
 def write_png(path: Path, rgb: np.ndarray) -> None:
-    """Save an RGB image as PNG, atomically (a reader never sees half a file)."""
+    """Save an RGB image as PNG."""
     import cv2
 
     from demoplan.errors import DemoplanError
+    from demoplan.files import write_atomically
 
     ok, data = cv2.imencode(".png", np.ascontiguousarray(rgb[:, :, ::-1]))
     if not ok:
         raise DemoplanError(f"cannot encode the image for {path}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.partial")
-    tmp.write_bytes(data.tobytes())
-    os.replace(tmp, path)
+    write_atomically(path, data.tobytes())

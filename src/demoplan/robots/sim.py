@@ -10,7 +10,7 @@ from __future__ import annotations
 import time as wallclock
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -47,7 +47,6 @@ class Timing:
     simulated: float = 0.0
     frames: int = 0
     solves: int = 0
-    extra: dict[str, float] = field(default_factory=dict)
 
 
 class SimulatedCell:

@@ -32,6 +32,8 @@ def load_scene(path: str | Path | None = None) -> Scene:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(path, None, f"cannot read the scene file: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise InputError(path, None, "not a text file: a scene file is TOML in UTF-8") from None
     return parse_scene(text, path)
 
 
@@ -46,7 +48,7 @@ def parse_scene(text: str, path: str | Path = "<scene>") -> Scene:
     try:
         return _scene(data)
     except (DemoplanError, TypeError, ValueError, KeyError) as exc:
-        message = str(exc).strip("'\"")
+        message = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
         raise InputError(path, _line_of(text, message), message) from None
 
 
@@ -121,8 +123,14 @@ def _camera(c: dict[str, Any]) -> Camera:
         fovy=_number(c.get("fovy", 45.0), "camera fovy"),
         width=int(_number(c.get("width", 320), "camera width")),
         height=int(_number(c.get("height", 240), "camera height")),
-        wrist=bool(c.get("wrist", False)),
+        wrist=_flag(c.get("wrist", False), "camera wrist"),
     )
+
+
+def _flag(value: Any, what: str) -> bool:
+    if not isinstance(value, bool):
+        raise ValueError(f"{what} must be true or false, got {value!r}")
+    return value
 
 
 def _text(table: dict[str, Any], key: str, what: str) -> str:
@@ -139,7 +147,7 @@ def _number(value: Any, what: str) -> float:
 
 
 def _pair(value: Any, what: str) -> tuple[float, float]:
-    if not isinstance(value, list) or len(value) != 2:
+    if not isinstance(value, list | tuple) or len(value) != 2:
         raise ValueError(f"{what} must be two numbers [x, y], got {value!r}")
     return (_number(value[0], what), _number(value[1], what))
 
@@ -153,7 +161,7 @@ def _triple(value: Any, what: str) -> tuple[float, float, float]:
 def _line_of(text: str, message: str) -> int | None:
     """The line a message's first quoted name (or zone/block mention) appears on."""
     candidates = re.findall(r"'([^']+)'", message)
-    candidates += re.findall(r"\b(?:zones?|blocks?)\s+([A-Za-z]\w*)", message)
+    candidates += re.findall(r"\b(?:zones?|blocks?|camera)\s+([A-Za-z]\w*)", message)
     candidates += re.findall(r"\b(\w+)_block\b", message)
     for word in candidates:
         pattern = rf"(?<![\w\-]){re.escape(word)}(?![\w\-])"

@@ -207,10 +207,30 @@ def validate(scene: Scene) -> None:
             )
     for block in scene.blocks:
         scene.support_of(block)  # rejects stacking cycles
+    sizes = {b.size for b in scene.blocks}
+    if len(sizes) > 1:
+        raise ModelError(f"all blocks of a scene must have one size; got {sorted(sizes)}")
+    if scene.table.height <= 0.1 or min(scene.table.half_size) <= 0.05:
+        raise ModelError("the table needs a height above 0.1 m and half-sizes above 0.05 m")
     cameras = [c.name for c in scene.cameras]
     if len(set(cameras)) != len(cameras):
         raise ModelError(f"camera names repeat: {sorted(cameras)}")
-    if scene.cameras and scene.perception_camera not in cameras:
+    for camera in scene.cameras:
+        check_name(camera.name, "camera")
+        if not 1.0 <= camera.fovy <= 150.0:
+            raise ModelError(f"camera {camera.name}: fovy {camera.fovy}° is outside 1–150°")
+        if not (16 <= camera.width <= 1920 and 16 <= camera.height <= 1080):
+            raise ModelError(
+                f"camera {camera.name}: {camera.width}×{camera.height} pixels is outside "
+                "16×16 to 1920×1080"
+            )
+        if not camera.wrist and camera.pos == camera.target:
+            raise ModelError(f"camera {camera.name}: pos and target are the same point")
+    if scene.perception_camera not in cameras:
         raise ModelError(
-            f"the perception camera '{scene.perception_camera}' is not one of {cameras}"
+            f"the perception camera '{scene.perception_camera}' is not among the cameras "
+            f"({', '.join(cameras) or 'none'}): add a [[cameras]] entry named so"
         )
+    perceiving = next(c for c in scene.cameras if c.name == scene.perception_camera)
+    if perceiving.wrist:
+        raise ModelError("the perception camera must be a fixed camera, not the wrist camera")

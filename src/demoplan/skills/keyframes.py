@@ -17,13 +17,12 @@ and the speeds of the carry and of the descents.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
 from demoplan.demonstration.recording import Recording
-from demoplan.demonstration.segment import Segments, find_segments
+from demoplan.demonstration.segment import find_segments
 
 #: How far (m) the cup may drift sideways and still count as "above the same spot".
 SAME_SPOT = 0.03
@@ -42,19 +41,6 @@ class MoveSkill:
     carry_speed: float  # m/s
     descent_speed: float  # m/s
     source: str = ""
-
-    def to_json(self) -> dict[str, Any]:
-        return asdict(self)
-
-    @classmethod
-    def from_json(cls, data: dict[str, Any]) -> MoveSkill:
-        return cls(
-            **{
-                **data,
-                "grasp_offset": tuple(data["grasp_offset"]),
-                "release_offset": tuple(data["release_offset"]),
-            }
-        )
 
 
 def learn_move_skill(recording: Recording, table: float, source: str = "") -> MoveSkill:
@@ -112,7 +98,3 @@ def _speed(cup: np.ndarray, t: np.ndarray, indices: range, default: float) -> fl
     steps = np.linalg.norm(np.diff(cup[i], axis=0), axis=1) / np.maximum(np.diff(t[i]), 1e-6)
     moving = steps[steps > 0.005]
     return float(np.clip(np.percentile(moving, 80), 0.03, 0.5)) if len(moving) else default
-
-
-def segments_of(recording: Recording, table: float) -> Segments:
-    return find_segments(recording, table)

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from demoplan.diagnosis import diagnose, explain
+from demoplan.diagnosis import Diagnosis, diagnose, explain
 from demoplan.errors import LearningError
 from demoplan.execution.result import Execution, Outcome, StepRecord
 from demoplan.induction import (
@@ -121,10 +121,14 @@ class PaperStudy:
         self.history: EditHistory | None = None
         self.constants: dict[str, str] = {}
         self.records: list[ScenarioRecord] = []
+        self._last_diagnosis: Diagnosis | None = None
 
     # -- the protocol ---------------------------------------------------------------------
 
     def run(self) -> list[ScenarioRecord]:
+        """The four scenarios, from a model nobody has taught yet."""
+        self.demos, self.records, self.history, self.constants = [], [], None, {}
+        self._last_diagnosis = None
         self.scenario_1()
         self.scenario_2()
         self.scenario_3()
@@ -181,6 +185,9 @@ class PaperStudy:
             return record
         self._offer_vocabulary()
         fixes = self._fixes(record)
+        if not fixes:
+            record.outcome = f"failed ({outcome}); no change to suggest"
+            return record
         self._apply(fixes, record)
         task = self._task("s3", blocks, ("A", "D"), goal=[("at", RED, "A")])
         again = self._plan(task, record)
@@ -276,6 +283,7 @@ class PaperStudy:
         assert result.plan is not None
         execution = self.world.execute(task, result.plan, self.demos, record)
         record.executed = [s.text for s in execution.steps]
+        record.plans += [Plan(tuple(p)).ipc().splitlines() for p in execution.plans[1:]]
         record.notes += execution.messages
         record.final_state = self._sentences(execution.final_state, task)
         if execution.diagnosis is not None:
@@ -307,6 +315,8 @@ class PaperStudy:
         """The fix the paper's users converged on: the top missing precondition, and the
         effects every demonstration showed that the model lacks."""
         diagnosis = self._last_diagnosis
+        if diagnosis is None:
+            return []
         edits: list[Edit] = []
         top = next(
             (s.edit for s in diagnosis.suggestions if isinstance(s.edit, AddPrecondition)), None

@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from demoplan.demonstration import demonstrate_move, segment
-from demoplan.errors import DemoplanError
+from demoplan.errors import DemoplanError, InputError
 from demoplan.execution.executor import Executor
 from demoplan.execution.result import Execution
 from demoplan.induction import Demonstration, Policy
@@ -57,7 +57,11 @@ class CellWorld:
         self._record = record
 
     def arrange(self, blocks: dict[str, str], zones: Sequence[str]) -> State:
-        placed = [Block(name.removesuffix("_block"), zone=zone) for name, zone in blocks.items()]
+        size = self.scene.blocks[0].size if self.scene.blocks else Block("red").size
+        placed = [
+            Block(name.removesuffix("_block"), zone=zone, size=size)
+            for name, zone in blocks.items()
+        ]
         self.cell.reset(self.scene.with_blocks(*placed))
         self.frame("scene")
         return self.perceiver.perceive()
@@ -130,7 +134,7 @@ class CellWorld:
             return
         self._shots += 1
         name = f"{self._record.number}-{self._shots:02d}.png"
-        write_png(self.frames / name, self.cell.image("overhead"))
+        write_png(self.frames / name, self.cell.image(self.scene.perception_camera))
         self._record.frames.append((label, name))
 
 
@@ -166,7 +170,14 @@ def run_study(
     The report is assembled in a temporary folder next to `report` and moved into place at the
     end, so an earlier report is never left half-overwritten."""
     check_scene(scene)
-    report.parent.mkdir(parents=True, exist_ok=True)
+    if report.exists() and not report.is_dir():
+        raise InputError(report, None, "exists and is not a folder; give a folder for the report")
+    try:
+        report.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(
+            report, None, f"cannot write the report here: {exc.strerror or exc}"
+        ) from None
     staging = Path(tempfile.mkdtemp(prefix=f".{report.name}.", dir=report.parent))
     started = time.perf_counter()
     try:
