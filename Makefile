@@ -42,6 +42,7 @@ test: lint
 bench: $(STAMP)
 	$(BIN)/python benchmarks/planning.py
 	$(BIN)/python benchmarks/perception.py
+	$(BIN)/python benchmarks/execution.py
 
 fmt: $(STAMP)
 	$(BIN)/ruff check --fix src tests benchmarks
