@@ -173,6 +173,26 @@ def test_learning_nothing_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[
             5,
             "needs :disjunctive-preconditions",
         ),
+        (
+            "(define (domain x)\n  (:requirements :strips :typing)\n  (:types b z)\n"
+            "  (:predicates (at ?b - b ?z - z)\n   (at ?b - b))\n)\n",
+            5,
+            "predicate 'at' is declared twice (first on line 4)",
+        ),
+        (
+            "(define (domain x)\n  (:requirements :strips :typing)\n  (:types b z)\n"
+            "  (:predicates (at ?b - b ?z - z) (empty ?z - z))\n  (:action a\n"
+            "   :parameters (?o - b ?t - z)\n   ; empty ?o would be a block\n"
+            "   :precondition (empty ?o)\n   :effect (at ?o ?t)))\n",
+            8,
+            "'?o' is a b, but 'empty' expects a z",
+        ),
+        (
+            "(define (domain x)\n  (:requirements :strips)\n  (:predicates (p ?x))\n"
+            "  (:action a :parameters (?x ?y)\n   :precondition (not (= ?x ?y)) :effect (p ?x)))\n",
+            5,
+            "needs :equality; add it to the domain's :requirements",
+        ),
     ],
 )
 def test_malformed_domain_names_file_line_and_expectation(
@@ -334,41 +354,6 @@ def test_a_binary_trajectory_is_bad_input(
         capsys,
     )
     assert code == 2 and "p1.trajectory: cannot read it" in err
-
-
-@pytest.mark.parametrize(
-    ("text", "line", "expected"),
-    [
-        (
-            "(define (domain x)\n  (:requirements :strips :typing)\n  (:types b z)\n"
-            "  (:predicates (at ?b - b ?z - z)\n   (at ?b - b))\n)\n",
-            5,
-            "predicate 'at' is declared twice (first on line 4)",
-        ),
-        (
-            "(define (domain x)\n  (:requirements :strips :typing)\n  (:types b z)\n"
-            "  (:predicates (at ?b - b ?z - z) (empty ?z - z))\n  (:action a\n"
-            "   :parameters (?o - b ?t - z)\n   ; empty ?o would be a block\n"
-            "   :precondition (empty ?o)\n   :effect (at ?o ?t)))\n",
-            8,
-            "'?o' is a b, but 'empty' expects a z",
-        ),
-        (
-            "(define (domain x)\n  (:requirements :strips)\n  (:predicates (p ?x))\n"
-            "  (:action a :parameters (?x ?y)\n   :precondition (not (= ?x ?y)) :effect (p ?x)))\n",
-            5,
-            "needs :equality; add it to the domain's :requirements",
-        ),
-    ],
-)
-def test_domain_errors_point_at_the_right_line(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, line: int, expected: str
-) -> None:
-    _, problem = files(tmp_path)
-    bad = tmp_path / "bad.pddl"
-    bad.write_text(text)
-    code, _, err = run(["plan", str(bad), str(problem)], capsys)
-    assert code == 2 and err.startswith(f"demoplan: error: {bad}:{line}: ") and expected in err, err
 
 
 def test_explain_after_a_timeout_says_so(
