@@ -41,6 +41,14 @@ def rearrangement(n: int, permutation: list[int] | None = None) -> Task:
     return Task(domain, Problem(f"rearrange{n}", "rearrange", objects, init, goal))
 
 
+def impossible_rearrangement(n: int) -> Task:
+    """Goals each reachable alone but not together: two blocks on zone z1."""
+    task = rearrangement(n)
+    goal = (pos("at", "b0", "z1"), pos("at", "b1", "z1"))
+    problem = Problem("x", task.problem.domain, task.problem.objects, task.problem.init, goal)
+    return Task(task.domain, problem)
+
+
 MOVE_OBJECT = Operator(
     "moveObject",
     (Param("obj", "block"), Param("from", "zone"), Param("to", "zone")),

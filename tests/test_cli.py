@@ -35,6 +35,20 @@ TRAJECTORY = """((:init (at r D) (at g A) (empty M))
 """
 
 
+def learn_args(
+    tmp_path: Path, out: Path, skeleton: str = SKELETON, trajectory: str | bytes = TRAJECTORY
+) -> list[str]:
+    """Write a skeleton, the problem and a trajectory; the `learn` command line for them."""
+    (tmp_path / "skeleton.pddl").write_text(skeleton)
+    (tmp_path / "p1.pddl").write_text(PROBLEM)
+    traj = tmp_path / "p1.trajectory"
+    if isinstance(trajectory, bytes):
+        traj.write_bytes(trajectory)
+    else:
+        traj.write_text(trajectory)
+    return ["learn", str(tmp_path / "skeleton.pddl"), str(traj), "-o", str(out)]
+
+
 def files(tmp_path: Path, n: int = 3) -> tuple[Path, Path]:
     task = rearrangement(n)
     domain, problem = tmp_path / "domain.pddl", tmp_path / "problem.pddl"
@@ -98,20 +112,8 @@ def test_explain_says_what_is_unreachable(
 def test_learn_writes_a_domain_and_uses_failed_transitions(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    (tmp_path / "skeleton.pddl").write_text(SKELETON)
-    (tmp_path / "p1.pddl").write_text(PROBLEM)
-    (tmp_path / "p1.trajectory").write_text(TRAJECTORY)
     out_file = tmp_path / "learned.pddl"
-    code, out, _ = run(
-        [
-            "learn",
-            str(tmp_path / "skeleton.pddl"),
-            str(tmp_path / "p1.trajectory"),
-            "-o",
-            str(out_file),
-        ],
-        capsys,
-    )
+    code, out, _ = run(learn_args(tmp_path, out_file), capsys)
     assert code == 0
     assert "read 3 transition(s) (1 failed)" in out and "learned 1 action(s) (moveObject)" in out
     learned = out_file.read_text()
@@ -122,36 +124,18 @@ def test_learn_writes_a_domain_and_uses_failed_transitions(
 def test_an_action_the_skeleton_lacks_is_bad_input(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    (tmp_path / "skeleton.pddl").write_text(SKELETON.replace("moveObject", "other"))
-    (tmp_path / "p1.pddl").write_text(PROBLEM)
-    (tmp_path / "p1.trajectory").write_text(TRAJECTORY)
-    code, _, err = run(
-        ["learn", str(tmp_path / "skeleton.pddl"), str(tmp_path / "p1.trajectory"),
-         "-o", str(tmp_path / "out.pddl")],
-        capsys,
-    )  # fmt: skip
+    skeleton = SKELETON.replace("moveObject", "other")
+    code, _, err = run(learn_args(tmp_path, tmp_path / "out.pddl", skeleton), capsys)
     assert code == 2 and "unknown action 'moveObject'" in err and "p1.trajectory:2" in err
 
 
 def test_learning_nothing_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    (tmp_path / "skeleton.pddl").write_text(SKELETON)
-    (tmp_path / "p1.pddl").write_text(PROBLEM)
     only_failures = (
         "((:init (at r D) (at g A) (empty M))\n(operator: (moveObject g A D))\n"
         "(:transition_status failure)\n(:state (at r D) (at g A) (empty M))\n)\n"
     )
-    (tmp_path / "p1.trajectory").write_text(only_failures)
     out_file = tmp_path / "out.pddl"
-    code, _, err = run(
-        [
-            "learn",
-            str(tmp_path / "skeleton.pddl"),
-            str(tmp_path / "p1.trajectory"),
-            "-o",
-            str(out_file),
-        ],
-        capsys,
-    )
+    code, _, err = run(learn_args(tmp_path, out_file, trajectory=only_failures), capsys)
     assert code == 1 and "nothing learned" in err and not out_file.exists()
 
 
@@ -255,15 +239,10 @@ def test_goal_with_unknown_predicate_lists_known_ones(
 def test_malformed_trajectory_names_file_and_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, line: int, expected: str
 ) -> None:
-    (tmp_path / "skeleton.pddl").write_text(SKELETON)
-    (tmp_path / "p1.pddl").write_text(PROBLEM)
-    traj = tmp_path / "p1.trajectory"
-    traj.write_text(text)
     out_file = tmp_path / "learned.pddl"
     out_file.write_text("previous result\n")
-    code, _, err = run(
-        ["learn", str(tmp_path / "skeleton.pddl"), str(traj), "-o", str(out_file)], capsys
-    )
+    code, _, err = run(learn_args(tmp_path, out_file, trajectory=text), capsys)
+    traj = tmp_path / "p1.trajectory"
     assert code == 2 and err.count("\n") == 1, err
     assert err.startswith(f"demoplan: error: {traj}:{line}: ") and expected in err
     assert out_file.read_text() == "previous result\n"  # nothing saved is lost
@@ -321,38 +300,15 @@ def test_a_bad_timeout_is_bad_input(
 def test_unwritable_outputs_are_bad_input(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    (tmp_path / "skeleton.pddl").write_text(SKELETON)
-    (tmp_path / "p1.pddl").write_text(PROBLEM)
-    (tmp_path / "p1.trajectory").write_text(TRAJECTORY)
-    code, _, err = run(
-        [
-            "learn",
-            str(tmp_path / "skeleton.pddl"),
-            str(tmp_path / "p1.trajectory"),
-            "-o",
-            str(tmp_path),
-        ],
-        capsys,
-    )
+    code, _, err = run(learn_args(tmp_path, tmp_path), capsys)
     assert code == 2 and "is a folder" in err and err.count("\n") == 1
 
 
 def test_a_binary_trajectory_is_bad_input(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    (tmp_path / "skeleton.pddl").write_text(SKELETON)
-    (tmp_path / "p1.pddl").write_text(PROBLEM)
-    (tmp_path / "p1.trajectory").write_bytes(b"\xff\xfe(")
-    code, _, err = run(
-        [
-            "learn",
-            str(tmp_path / "skeleton.pddl"),
-            str(tmp_path / "p1.trajectory"),
-            "-o",
-            str(tmp_path / "o.pddl"),
-        ],
-        capsys,
-    )
+    args = learn_args(tmp_path, tmp_path / "o.pddl", trajectory=b"\xff\xfe(")
+    code, _, err = run(args, capsys)
     assert code == 2 and "p1.trajectory: cannot read it" in err
 
 

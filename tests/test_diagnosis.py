@@ -4,7 +4,7 @@ from demoplan.diagnosis import SuggestionKind, diagnose, explain, relaxed_reacha
 from demoplan.induction import Policy, RemovePrecondition, learn_operator
 from demoplan.study.paper import BLUE, RED, scene
 from demoplan.world import Atom, Domain, Problem, Task, Vocabulary, neg, pos
-from helpers import move_demo, rearrangement
+from helpers import impossible_rearrangement, move_demo, rearrangement
 
 
 def test_a_step_that_worked_only_reports_unlearned_side_effects(vocab: Vocabulary) -> None:
@@ -97,12 +97,6 @@ def test_explanation_of_a_negative_goal(vocab: Vocabulary) -> None:
 
 
 def test_explanation_when_goals_interfere(vocab: Vocabulary) -> None:
-    task = rearrangement(2)
-    goal = (pos("at", "b0", "z1"), pos("at", "b1", "z1"))
-    blocked = Task(
-        task.domain,
-        Problem("p", task.problem.domain, task.problem.objects, task.problem.init, goal),
-    )
-    explanation = explain(blocked)
+    explanation = explain(impossible_rearrangement(2))
     assert explanation.interference and not explanation.unreachable
     assert "not all of them together" in explanation.lines()[0]

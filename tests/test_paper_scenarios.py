@@ -118,17 +118,16 @@ def test_scenario_3_occupied_arrival_zone_is_diagnosed(vocab: Vocabulary, planne
 PAPER_FINAL = MOVE_OBJECT  # the paper's final model, with the deletes Program 1 forgets
 
 
+def swap_task(vocab: Vocabulary) -> Task:
+    """Scenario 4: blue on A, red on D, M free; swap them."""
+    goal = [("at", RED, "A"), ("at", BLUE, "D")]
+    return task_for(PAPER_FINAL, {}, vocab, {BLUE: "A", RED: "D"}, ("A", "D", "M"), goal)
+
+
 def test_scenario_4_swap_via_a_third_zone_in_three_steps(
     vocab: Vocabulary, planner: Planner
 ) -> None:
-    task = task_for(
-        PAPER_FINAL,
-        {},
-        vocab,
-        {BLUE: "A", RED: "D"},
-        ("A", "D", "M"),
-        [("at", RED, "A"), ("at", BLUE, "D")],
-    )
+    task = swap_task(vocab)
     result = plan(task, planner)
     assert result.solved and result.validated and result.plan is not None
     assert len(result.plan) == 3
@@ -192,14 +191,7 @@ def test_plans_also_validate_with_unified_planning(
 
     get_environment().credits_stream = None
     get_environment().error_used_name = False
-    task = task_for(
-        PAPER_FINAL,
-        {},
-        vocab,
-        {BLUE: "A", RED: "D"},
-        ("A", "D", "M"),
-        [("at", RED, "A"), ("at", BLUE, "D")],
-    )
+    task = swap_task(vocab)
     result = plan(task, planner)
     assert result.plan is not None
     base = Path(str(tmp_path))

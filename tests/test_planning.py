@@ -7,7 +7,7 @@ from demoplan.induction import learn_operator
 from demoplan.planning import FastDownward, Outcome, Plan, Planner, make_planner, plan, validate
 from demoplan.study.paper import BLUE, RED, scene
 from demoplan.world import Domain, Problem, Task, Vocabulary, pos
-from helpers import move_demo, rearrangement
+from helpers import impossible_rearrangement, move_demo, rearrangement
 
 
 def optimal_length(permutation: list[int]) -> int:
@@ -51,15 +51,7 @@ def test_optimal_search_finds_the_shortest_plan(planner: Planner) -> None:
 
 
 def test_unsolvable_task_is_reported_not_raised(planner: Planner, vocab: Vocabulary) -> None:
-    task = rearrangement(3)
-    impossible = Problem(
-        "x",
-        task.problem.domain,
-        task.problem.objects,
-        task.problem.init,
-        (pos("at", "b0", "z1"), pos("at", "b1", "z1")),
-    )
-    result = plan(Task(task.domain, impossible), planner)
+    result = plan(impossible_rearrangement(3), planner)
     assert result.outcome is Outcome.UNSOLVABLE and result.plan is None and not result.validated
 
 
@@ -81,18 +73,11 @@ def test_a_unified_planning_engine_by_name_with_negative_preconditions(vocab: Vo
 
 
 def test_an_engine_that_ignores_timeouts_is_still_bounded() -> None:
-    task = rearrangement(8)
     # Relaxed-reachable but impossible: pyperplan must exhaust ~360k states, far beyond 0.5 s.
-    impossible = Problem(
-        "x",
-        task.problem.domain,
-        task.problem.objects,
-        task.problem.init,
-        (pos("at", "b0", "z1"), pos("at", "b1", "z1")),
-    )
+    impossible = impossible_rearrangement(8)
     engine = make_planner("pyperplan")
     try:
-        result = plan(Task(task.domain, impossible), engine, timeout=0.5)
+        result = plan(impossible, engine, timeout=0.5)
         assert result.outcome is Outcome.TIMEOUT and "did not finish within 0.5 s" in result.log
         # The killed helper is replaced on the next call.
         assert plan(rearrangement(2), engine, timeout=30).solved

@@ -21,6 +21,7 @@ from dataclasses import replace
 from demoplan.diagnosis import diagnose, explain
 from demoplan.execution.result import Execution, Outcome, StepRecord
 from demoplan.induction import Demonstration
+from demoplan.perception.observe import Observation, to_state
 from demoplan.perception.perceivers import CameraPerceiver
 from demoplan.planning import Plan, Planner, plan, validate
 from demoplan.planning.base import Step
@@ -79,7 +80,8 @@ class Executor:
         while steps:
             if between_steps is not None:
                 between_steps(index)
-            seen = self.perceiver.perceive()
+            blocks = self.perceiver.observations()
+            seen = to_state(blocks, self.perceiver.cell.scene)
             if seen != expected:
                 changes = self._changes(expected, seen, task)
                 self.say(f"    The scene changed: {changes}. Replanning from what I see.")
@@ -94,7 +96,7 @@ class Executor:
                 if not steps:
                     break
             step = steps.pop(0)
-            record = self._step(task, step, expected)
+            record = self._step(task, step, expected, blocks)
             result.steps.append(record)
             index += 1
             ground = task.ground_action(*step)
@@ -148,7 +150,7 @@ class Executor:
         )
         return steps
 
-    def _step(self, task: Task, step: Step, before: State) -> StepRecord:
+    def _step(self, task: Task, step: Step, before: State, blocks: list[Observation]) -> StepRecord:
         name, args = step
         skill = self.skills.get(name)
         if skill is None:
@@ -156,7 +158,7 @@ class Executor:
         block, zone = args[0], _target_zone(task, step)
         self.say(f"    Executing {_text(step)} ...")
         self.frame(f"before {_text(step)}")
-        seen = {o.name: o for o in self.perceiver.observations()}
+        seen = {o.name: o for o in blocks}
         started, simulated = time.perf_counter(), self.robot.time
         outcome = perform_move(
             self.robot, skill, seen[block], self.scene.zone(zone), self.scene.table.height,
