@@ -36,7 +36,7 @@ from demoplan.demonstration import demonstrate_move, segment
 from demoplan.execution.executor import Executor
 from demoplan.execution.result import Outcome
 from demoplan.induction import Demonstration, Policy, learn_operator
-from demoplan.perception import CameraPerceiver, PosePerceiver, scene_objects
+from demoplan.perception import PosePerceiver, scene_objects
 from demoplan.planning import make_planner
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import COLOURS, Block, Scene, load_scene
@@ -64,7 +64,7 @@ def main() -> int:
     planner = make_planner()
     try:
         with SimulatedCell(paper) as cell:
-            recording = demonstrate_move(cell, CameraPerceiver(cell), paper, "red_block", "A")
+            recording = demonstrate_move(cell, cell.camera_perceiver(), paper, "red_block", "A")
         demo = segment(recording)
         skill = learn_move_skill(recording, paper.table.height)
         anonymous = Demonstration(demo.action, demo.roles, demo.objects, demo.pre, demo.post)
@@ -79,15 +79,15 @@ def main() -> int:
         while done < args.episodes:
             layout = random_layout(rng, paper.cameras, paper.table)
             with SimulatedCell(layout) as cell:
-                eyes = CameraPerceiver(cell)
+                eyes = cell.camera_perceiver()
                 executor = Executor(
                     cell, eyes, layout, planner, {"moveObject": skill}, [demo], say=lambda _: None
                 )
                 for _ in range(min(args.per_layout, args.episodes - done)):
                     scene, goal = random_episode(rng, layout)
                     cell.reset(scene)
-                    init = eyes.perceive()
-                    truth = PosePerceiver(cell).perceive()
+                    init = eyes.percept().state
+                    truth = PosePerceiver(cell).percept().state
                     problem = Problem("episode", "cell", scene_objects(scene), init, goal)
                     task = Task(domain, problem)
                     started, sim0 = time.perf_counter(), cell.time
@@ -97,7 +97,7 @@ def main() -> int:
                         result = executor.run(task)
                         steps += len(result.steps)
                         replans += result.replans
-                        verdict = classify(result, task, PosePerceiver(cell).perceive())
+                        verdict = classify(result, task, PosePerceiver(cell).percept().state)
                     wall += time.perf_counter() - started
                     simulated += cell.time - sim0
                     results[verdict] += 1

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from demoplan.perception import CameraPerceiver, PosePerceiver, scene_objects
+from demoplan.perception import PosePerceiver, scene_objects, to_percept
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import COLOURS, Block, Camera, Scene, Table, Zone, load_scene
 from demoplan.scene.model import REACHABLE_X, REACHABLE_Y, reachable
@@ -100,21 +100,19 @@ def main() -> int:
     for index, count in enumerate(per_layout):
         layout = random_layout(rng, paper.cameras, paper.table)
         with SimulatedCell(layout) as cell:
-            camera, truth = CameraPerceiver(cell), PosePerceiver(cell)
+            truth = PosePerceiver(cell)
             for _ in range(count):
                 scene = layout.with_blocks(*random_blocks(rng, layout))
                 cell.reset(scene)
+                camera = cell.camera_perceiver()
                 started = time.perf_counter()
-                rgb, depth = cell.render(scene.perception_camera, depth=True)
+                frame = cell.frame(scene.perception_camera)
                 rendered = time.perf_counter()
-                assert depth is not None
-                from demoplan.perception.observe import to_state
-
-                seen = to_state(camera.read(rgb, depth), scene)
+                seen = to_percept(camera.read(frame), scene).state
                 processed = time.perf_counter()
                 renders.append(rendered - started)
                 processing.append(processed - rendered)
-                expected = truth.perceive()
+                expected = truth.percept().state
                 wrong = len(seen ^ expected)
                 atoms_total += candidate_atoms(scene)
                 atoms_wrong += wrong

@@ -13,7 +13,7 @@ from demoplan.demonstration import Recording, SegmentationError, demonstrate_mov
 from demoplan.demonstration.recording import Recorder, recording_from
 from demoplan.errors import InputError
 from demoplan.induction import Policy, learn_operator
-from demoplan.perception import CameraPerceiver, PosePerceiver
+from demoplan.perception import PosePerceiver
 from demoplan.robots import UnreachableTarget
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import Block, Scene, parse_scene
@@ -48,8 +48,8 @@ def test_pick_and_place_d_to_a_lands_on_the_zone_centre(cell: SimulatedCell, sce
     pick_and_place(cell, "red_block", zone.x, zone.y)
     position = cell.block_poses()["red_block"][0]
     assert np.hypot(position[0] - zone.x, position[1] - zone.y) < 0.005
-    for perceiver in (PosePerceiver(cell), CameraPerceiver(cell)):
-        s = perceiver.perceive()
+    for perceiver in (PosePerceiver(cell), cell.camera_perceiver()):
+        s = perceiver.percept().state
         assert {str(a) for a in s} >= {"(at red_block A)", "(empty D)", "(at blue_block M)"}
         assert "(at red_block D)" not in {str(a) for a in s}
 
@@ -58,14 +58,14 @@ def test_stacking_for_real_is_seen_as_on(cell: SimulatedCell, scene: Scene) -> N
     cell.reset(scene.with_blocks(Block("blue", zone="A"), Block("red", zone="D")))
     zone = scene.zone("A")
     pick_and_place(cell, "red_block", zone.x, zone.y, support=0.045)
-    camera = CameraPerceiver(cell).perceive()
+    camera = cell.camera_perceiver().percept().state
     assert {str(a) for a in camera} >= {
         "(on red_block blue_block)",
         "(at blue_block A)",
         "(clear red_block)",
     }
     assert "(clear blue_block)" not in {str(a) for a in camera}
-    assert camera == PosePerceiver(cell).perceive()
+    assert camera == PosePerceiver(cell).percept().state
 
 
 SCENES = [
@@ -90,7 +90,7 @@ def test_camera_perception_equals_pose_perception(
 ) -> None:
     cell.reset(scene.with_blocks(*blocks))
     cell.park()
-    assert CameraPerceiver(cell).perceive() == PosePerceiver(cell).perceive()
+    assert cell.camera_perceiver().percept().state == PosePerceiver(cell).percept().state
 
 
 def test_a_lifted_block_is_held_not_on_a_zone(cell: SimulatedCell, scene: Scene) -> None:
@@ -100,8 +100,8 @@ def test_a_lifted_block_is_held_not_on_a_zone(cell: SimulatedCell, scene: Scene)
     cell.move_ee(top + [0, 0, 0.002], 0.08)
     cell.set_suction(True)
     cell.move_ee(top + [0, 0, 0.15], 0.15)
-    for perceiver in (PosePerceiver(cell), CameraPerceiver(cell)):
-        atoms = {str(a) for a in perceiver.perceive()}
+    for perceiver in (PosePerceiver(cell), cell.camera_perceiver()):
+        atoms = {str(a) for a in perceiver.percept().state}
         assert "(held red_block)" in atoms and "(empty D)" in atoms
         assert not any(a.startswith("(at red_block") for a in atoms)
     cell.set_suction(False)
@@ -119,7 +119,7 @@ def test_a_scripted_demonstration_segments_to_the_right_object_and_zones(
     cell: SimulatedCell, scene: Scene, tmp_path: Path
 ) -> None:
     cell.reset(scene)
-    recording = demonstrate_move(cell, CameraPerceiver(cell), scene, "red_block", "A", seed=3)
+    recording = demonstrate_move(cell, cell.camera_perceiver(), scene, "red_block", "A", seed=3)
     assert recording.rate >= 30
     assert recording.suction.any() and not recording.suction[0] and not recording.suction[-1]
     demo = segment(recording)
@@ -146,8 +146,8 @@ def test_a_recording_without_a_grasp_does_not_segment(cell: SimulatedCell, scene
     perceived = PosePerceiver(cell)
     recording = recording_from(
         recorder,
-        perceived.perceive(),
-        perceived.perceive(),
+        perceived.percept().state,
+        perceived.percept().state,
         perceived.observations(),
         perceived.observations(),
         scene.zones,

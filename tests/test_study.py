@@ -13,7 +13,7 @@ from demoplan.errors import DemoplanError, PlanningError
 from demoplan.execution.executor import Executor
 from demoplan.execution.result import Outcome
 from demoplan.induction import Lift, Policy, learn_operator
-from demoplan.perception import CameraPerceiver, PosePerceiver, scene_objects
+from demoplan.perception import PosePerceiver, scene_objects
 from demoplan.planning import Plan, Planner
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import Block, Scene, Zone
@@ -28,7 +28,7 @@ VOCAB = cell_vocabulary()
 @pytest.fixture(scope="module")
 def taught(cell: SimulatedCell, scene: Scene) -> tuple[MoveSkill, object]:
     cell.reset(scene)
-    recording = demonstrate_move(cell, CameraPerceiver(cell), scene, "red_block", "A", seed=5)
+    recording = demonstrate_move(cell, cell.camera_perceiver(), scene, "red_block", "A", seed=5)
     from demoplan.demonstration import segment
 
     return learn_move_skill(recording, scene.table.height), segment(recording)
@@ -42,7 +42,7 @@ def model_task(cell: SimulatedCell, goal: dict[str, str], demo: object) -> Task:
     assert isinstance(demo, Demonstration)
     anonymous = Demonstration(demo.action, demo.roles, demo.objects, demo.pre, demo.post)
     op = learn_operator([anonymous], VOCAB, policy=Policy.CHANGED).operator
-    init = CameraPerceiver(cell).perceive()
+    init = cell.camera_perceiver().percept().state
     goals = tuple(pos("at", b, z) for b, z in goal.items())
     return Task(
         Domain("cell", VOCAB, (op,)), Problem("p", "cell", scene_objects(cell.scene), init, goals)
@@ -63,7 +63,7 @@ def test_the_taught_motion_generalises_to_other_blocks_and_zones(
 ) -> None:
     skill, _ = taught
     cell.reset(scene.with_blocks(Block(block.removesuffix("_block"), zone=start)))
-    eyes = CameraPerceiver(cell)
+    eyes = cell.camera_perceiver()
     seen = eyes.observations_by_name()
     outcome = perform_move(
         cell, skill, seen[block], scene.zone(target), scene.table.height, list(seen.values())
@@ -72,7 +72,7 @@ def test_the_taught_motion_generalises_to_other_blocks_and_zones(
     position = cell.block_poses()[block][0]
     zone = scene.zone(target)
     assert np.hypot(position[0] - zone.x, position[1] - zone.y) < 0.006
-    assert f"(at {block} {target})" in {str(a) for a in eyes.perceive()}
+    assert f"(at {block} {target})" in {str(a) for a in eyes.percept().state}
     assert not cell.suction
 
 
@@ -84,7 +84,7 @@ def test_the_skill_works_in_another_layout(taught: tuple[MoveSkill, object], sce
         cameras=scene.cameras,
     )
     with SimulatedCell(layout.with_blocks(Block("purple", zone="P"))) as other:
-        eyes = CameraPerceiver(other)
+        eyes = other.camera_perceiver()
         seen = eyes.observations_by_name()
         assert perform_move(
             other,
@@ -94,7 +94,7 @@ def test_the_skill_works_in_another_layout(taught: tuple[MoveSkill, object], sce
             layout.table.height,
             list(seen.values()),
         ).ok
-        assert "(at purple_block Q)" in {str(a) for a in eyes.perceive()}
+        assert "(at purple_block Q)" in {str(a) for a in eyes.percept().state}
 
 
 def executor(
@@ -103,7 +103,7 @@ def executor(
     skill, demo = taught
     return Executor(
         cell,
-        CameraPerceiver(cell),
+        cell.camera_perceiver(),
         scene,
         planner,
         {"moveObject": skill},
@@ -119,7 +119,7 @@ def test_a_swap_is_executed_and_the_goal_verified_by_perception(
     task = model_task(cell, {"red_block": "A", "blue_block": "D"}, taught[1])
     result = executor(cell, scene, planner, taught).run(task)
     assert result.outcome is Outcome.SUCCESS and len(result.steps) == 3 and result.replans == 0
-    assert task.goal_reached(PosePerceiver(cell).perceive())
+    assert task.goal_reached(PosePerceiver(cell).percept().state)
 
 
 def test_a_person_moving_a_block_mid_plan_makes_the_robot_replan(
@@ -137,7 +137,7 @@ def test_a_person_moving_a_block_mid_plan_makes_the_robot_replan(
     assert result.replans == 1
     assert any("scene changed before step 2" in m for m in result.messages)
     assert result.outcome is Outcome.SUCCESS
-    assert task.goal_reached(PosePerceiver(cell).perceive())
+    assert task.goal_reached(PosePerceiver(cell).percept().state)
 
 
 def test_the_scenario_3_model_really_stacks_and_the_monitor_sees_it(
@@ -147,7 +147,7 @@ def test_the_scenario_3_model_really_stacks_and_the_monitor_sees_it(
     naive = learn_operator([demo], VOCAB, policy=Policy.CHANGED, lift=()).operator  # type: ignore[list-item]
     op = Lift("red_block", "obj", "block").apply(naive)
     cell.reset(scene.with_blocks(Block("blue", zone="A"), Block("red", zone="D")))
-    init = CameraPerceiver(cell).perceive()
+    init = cell.camera_perceiver().percept().state
     objects = {o: t for o, t in scene_objects(cell.scene).items() if o not in ("A", "D")}
     objects["M"] = "zone"
     task = Task(

@@ -153,7 +153,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def cmd_cell(args: argparse.Namespace) -> int:
-    from demoplan.perception import CameraPerceiver, scene_objects
+    from demoplan.perception import scene_objects
     from demoplan.robots.render import write_png
     from demoplan.robots.sim import open_cell
     from demoplan.scene import load_scene
@@ -164,7 +164,7 @@ def cmd_cell(args: argparse.Namespace) -> int:
     scene.camera(camera)  # refuse an unknown camera before building anything
     with open_cell(scene) as cell:
         cell.park()
-        state = CameraPerceiver(cell).perceive()
+        state = cell.camera_perceiver().percept().state
         if args.render:
             write_png(Path(args.render), cell.image(camera))
             print(f"rendered camera '{camera}' to {args.render}")
@@ -177,7 +177,6 @@ def cmd_cell(args: argparse.Namespace) -> int:
 
 def cmd_demonstrate(args: argparse.Namespace) -> int:
     from demoplan.demonstration import demonstrate_move, segment
-    from demoplan.perception import CameraPerceiver
     from demoplan.robots.sim import open_cell
     from demoplan.scene import load_scene
 
@@ -190,7 +189,7 @@ def cmd_demonstrate(args: argparse.Namespace) -> int:
         raise DemoplanError(f"{args.output} is a folder; give a file name for the recording")
     with open_cell(scene) as cell:
         recording = demonstrate_move(
-            cell, CameraPerceiver(cell), scene, args.block, args.to, seed=args.seed
+            cell, cell.camera_perceiver(), scene, args.block, args.to, seed=args.seed
         )
     demo = segment(recording, source=args.output)
     recording.save(args.output)

@@ -16,18 +16,15 @@ import numpy as np
 from demoplan.demonstration.recording import Recorder, Recording, recording_from
 from demoplan.demonstration.teleop import TICK, Teleoperator
 from demoplan.errors import DemoplanError
-from demoplan.perception.observe import Observation
+from demoplan.perception.observe import Observation, Percept
 from demoplan.robots.base import MotionFailed, Robot
 from demoplan.scene.model import Scene, Zone
-from demoplan.world.model import State
 
 
 class Eyes(Protocol):
-    """What the teacher sees: block observations and the perceived state (a perceiver)."""
+    """What the teacher and the recorder see: block observations and the percept of one look."""
 
-    def observations(self) -> list[Observation]: ...
-
-    def perceive(self) -> State: ...
+    def look(self) -> tuple[list[Observation], Percept]: ...
 
 
 class ScriptedTeacher:
@@ -107,8 +104,7 @@ def demonstrate_move(
 ) -> Recording:
     """Record the scripted teacher moving `block` onto `zone`: scene before, motion, scene after."""
     robot.park()
-    before_blocks = eyes.observations()
-    before = eyes.perceive()
+    before_blocks, before = _complete_look(eyes, "before")
     seen = {o.name: o for o in before_blocks}
     if block not in seen:
         raise DemoplanError(
@@ -126,7 +122,20 @@ def demonstrate_move(
     finally:
         robot.remove_listener(recorder)
     robot.park()
+    after_blocks, after = _complete_look(eyes, "after")
     return recording_from(
-        recorder, before, eyes.perceive(), before_blocks, eyes.observations(), scene.zones,
+        recorder, before.state, after.state, before_blocks, after_blocks, scene.zones,
         teacher_seed=seed, table_height=scene.table.height,
     )  # fmt: skip
+
+
+def _complete_look(eyes: Eyes, when: str) -> tuple[list[Observation], Percept]:
+    """A look at the scene in which every block was seen: a demonstration is evidence only
+    when the world before and after it is known."""
+    observations, percept = eyes.look()
+    if percept.unseen:
+        raise DemoplanError(
+            f"the camera cannot see {', '.join(sorted(percept.unseen))} {when} the "
+            "demonstration; clear the view (park the arm, move what hides it) and demonstrate again"
+        )
+    return observations, percept

@@ -21,7 +21,7 @@ from dataclasses import replace
 from demoplan.diagnosis import diagnose, explain
 from demoplan.execution.result import Execution, Outcome, StepRecord
 from demoplan.induction import Demonstration
-from demoplan.perception.observe import Observation, to_state
+from demoplan.perception.observe import Observation
 from demoplan.perception.perceivers import CameraPerceiver
 from demoplan.planning import Plan, Planner, plan, validate
 from demoplan.planning.base import Step
@@ -80,8 +80,8 @@ class Executor:
         while steps:
             if between_steps is not None:
                 between_steps(index)
-            blocks = self.perceiver.observations()
-            seen = to_state(blocks, self.perceiver.cell.scene)
+            blocks, percept = self.perceiver.look()
+            seen = percept.state
             if seen != expected:
                 changes = self._changes(expected, seen, task)
                 self.say(f"    The scene changed: {changes}. Replanning from what I see.")
@@ -124,7 +124,7 @@ class Executor:
                     steps = replanned
             else:
                 expected = record.predicted
-        final = self.perceiver.perceive()
+        final = self.perceiver.percept().state
         result.final_state = final
         reached = task.goal_reached(final)
         result.outcome = Outcome.SUCCESS if reached else Outcome.GOAL_NOT_REACHED
@@ -164,7 +164,7 @@ class Executor:
             self.robot, skill, seen[block], self.scene.zone(zone), self.scene.table.height,
             list(seen.values()),
         ) if block in seen else None  # fmt: skip
-        observed = self.perceiver.perceive()
+        observed = self.perceiver.percept().state
         self.frame(f"after {_text(step)}")
         predicted = task.ground_action(name, args).apply(before)
         return StepRecord(

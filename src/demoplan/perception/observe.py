@@ -1,14 +1,17 @@
 """From where blocks are to the symbolic state: the part both perceivers share.
 
 A perceiver reports each block it sees as an `Observation` (its centre and whether it rests);
-`to_state` turns those into atoms of the work-cell vocabulary: `at(b, z)` for a block resting on
-a zone, `on(x, y)` for one resting on another block, `empty(z)`, `clear(b)`, `held(b)` for a
+`to_percept` turns those into atoms of the work-cell vocabulary: `at(b, z)` for a block resting
+on a zone, `on(x, y)` for one resting on another block, `empty(z)`, `clear(b)`, `held(b)` for a
 block in the air, and each block's colour.
+
+A known block that is not seen is *unknown*, not absent: the facts about where it is, and the
+facts it could falsify (a zone being empty, a block being clear), are reported as unknown.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from demoplan.scene.model import Scene
@@ -99,6 +102,50 @@ def resting_level(obs: Observation, tolerance: float = 0.3) -> int | None:
         if abs(below - round(below)) <= tolerance * 0.8 and obs.top > obs.bottom + obs.size / 4:
             return round(below) + 1
     return None
+
+
+@dataclass(frozen=True)
+class Percept:
+    """What one look at the cell tells: the atoms seen true, the atoms it cannot decide, and the
+    scene's blocks it did not see. Every other atom over the scene's objects was seen false."""
+
+    state: State
+    unknown: frozenset[Atom] = frozenset()
+    unseen: frozenset[str] = frozenset()
+
+    @property
+    def complete(self) -> bool:
+        return not self.unknown
+
+    def holds(self, atom: Atom) -> bool | None:
+        """True or False when observed, None when unknown."""
+        if atom in self.unknown:
+            return None
+        return atom in self.state
+
+    def known(self, atoms: Iterable[Atom]) -> frozenset[Atom]:
+        """Those of `atoms` whose truth was observed."""
+        return frozenset(a for a in atoms if a not in self.unknown)
+
+
+def to_percept(observations: Sequence[Observation], scene: Scene) -> Percept:
+    """The percept of the blocks seen; blocks of the scene that were not seen are unknown."""
+    seen = {o.name for o in observations}
+    unseen = frozenset(b.name for b in scene.blocks if b.name not in seen)
+    state = to_state(observations, scene)
+    if not unseen:
+        return Percept(state)
+    unknown: set[Atom] = set()
+    blocks = [b.name for b in scene.blocks]
+    for name in unseen:
+        unknown |= {Atom("at", (name, z.name)) for z in scene.zones}
+        unknown |= {Atom("on", (name, other)) for other in blocks if other != name}
+        unknown |= {Atom("on", (other, name)) for other in blocks if other != name}
+        unknown |= {Atom("held", (name,)), Atom("clear", (name,))}
+    # An unseen block may stand on any zone that looks free, or on any block that looks clear.
+    unknown |= {a for a in state if a.predicate in ("empty", "clear")}
+    colours = {Atom(b.colour, (b.name,)) for b in scene.blocks if b.name in unseen}
+    return Percept((state - unknown) | colours, frozenset(unknown - colours), unseen)
 
 
 def to_state(observations: Sequence[Observation], scene: Scene) -> State:

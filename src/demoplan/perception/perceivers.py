@@ -1,14 +1,15 @@
-"""Two perceivers producing the same `State`: one reads the simulator's block poses (the ground
-truth), the other reads a camera image and its depth, as a real cell would.
+"""Two perceivers producing a `Percept`: one reads block poses from a pose source (the
+simulator's truth), the other reads RGB-D frames from a `Camera`, as a real cell would. Neither
+sees the simulator itself.
 
 Camera perception, step by step:
-1. render RGB and depth from the perception camera (MuJoCo, offscreen);
-2. back-project every pixel through the camera model (position, orientation, field of view) to a
-   point in the robot frame, and keep the points above the table top;
+1. read one RGB-D frame from the perception camera;
+2. back-project every pixel through the frame's camera model (position, orientation, field of
+   view) to a point in the robot frame, and keep the points above the table top;
 3. segment block colours with OpenCV in HSV: saturated, bright pixels, each classified by the
    nearest palette hue, cleaned by a morphological opening, largest connected part per colour;
 4. per block: top height = the high end of its points' heights, centre = median of its topmost
-   points; then `observe.to_state` assigns levels, stacks, zones and held blocks.
+   points; then `observe.to_percept` assigns levels, stacks, zones and held blocks.
 """
 
 from __future__ import annotations
@@ -20,25 +21,32 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from demoplan.perception.observe import Observation, to_state
-from demoplan.robots.sim import SimulatedCell
+from demoplan.perception.camera import Camera, Frame
+from demoplan.perception.observe import Observation, Percept, to_percept
 from demoplan.scene.model import COLOURS, Scene
-from demoplan.world.model import State
 
 
 class Perceiver(Protocol):
-    def perceive(self) -> State: ...
+    def percept(self) -> Percept: ...
+
+
+class PoseSource(Protocol):
+    """Whatever knows where the blocks are (the simulator): positions and quaternions."""
+
+    scene: Scene
+
+    def block_poses(self) -> dict[str, tuple[np.ndarray, np.ndarray]]: ...
 
 
 class PosePerceiver:
     """The state as the simulator knows it."""
 
-    def __init__(self, cell: SimulatedCell) -> None:
-        self.cell = cell
+    def __init__(self, source: PoseSource) -> None:
+        self.source = source
 
     def observations(self) -> list[Observation]:
-        scene = self.cell.scene
-        poses = self.cell.block_poses()
+        scene = self.source.scene
+        poses = self.source.block_poses()
         result = []
         for block in scene.blocks:
             position, _ = poses[block.name]
@@ -56,8 +64,12 @@ class PosePerceiver:
             )
         return result
 
-    def perceive(self) -> State:
-        return to_state(self.observations(), self.cell.scene)
+    def percept(self) -> Percept:
+        return to_percept(self.observations(), self.source.scene)
+
+    def look(self) -> tuple[list[Observation], Percept]:
+        observations = self.observations()
+        return observations, to_percept(observations, self.source.scene)
 
 
 def _palette_hues() -> dict[str, float]:
@@ -86,37 +98,42 @@ class CameraPerceiver:
     MIN_VALUE = 50
     MIN_PIXELS = 12
 
-    def __init__(self, cell: SimulatedCell, camera: str | None = None) -> None:
-        self.cell = cell
-        self.camera = camera or cell.scene.perception_camera
+    def __init__(self, camera: Camera, scene: Scene) -> None:
+        self.camera = camera
+        self.scene = scene
         self.timing = CameraTiming()
 
-    def perceive(self) -> State:
-        return to_state(self.observations(), self.cell.scene)
+    def percept(self) -> Percept:
+        return self.look()[1]
+
+    def observations(self) -> list[Observation]:
+        return self.look()[0]
 
     def observations_by_name(self) -> dict[str, Observation]:
         return {o.name: o for o in self.observations()}
 
-    def observations(self) -> list[Observation]:
+    def look(self) -> tuple[list[Observation], Percept]:
+        """Read one frame: the blocks seen in it and the percept."""
         started = time.perf_counter()
-        rgb, depth = self.cell.render(self.camera, depth=True)
-        rendered = time.perf_counter()
-        assert depth is not None
-        result = self.read(rgb, depth)
-        self.timing.render += rendered - started
-        self.timing.process += time.perf_counter() - rendered
+        frame = self.camera.read()
+        read = time.perf_counter()
+        observations = self.read(frame)
+        percept = to_percept(observations, self.scene)
+        self.timing.render += read - started
+        self.timing.process += time.perf_counter() - read
         self.timing.frames += 1
-        return result
+        return observations, percept
 
-    def read(self, rgb: np.ndarray, depth: np.ndarray) -> list[Observation]:
+    def read(self, frame: Frame) -> list[Observation]:
         """Blocks in one RGB-D frame (the work the camera perceiver does per frame)."""
-        scene = self.cell.scene
+        scene = self.scene
+        rgb, depth = frame.rgb, frame.depth
         hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
         # Only saturated, bright pixels can be blocks; everything after works on those alone.
         rows, cols = np.nonzero(
             (hsv[..., 1] >= self.MIN_SATURATION) & (hsv[..., 2] >= self.MIN_VALUE)
         )
-        points = self._points(depth, rows, cols)
+        points = frame.points(rows, cols)
         height = points[:, 2] - scene.table.height
         keep = _over_table(points, scene) & (height > 0.004) & (height < 0.6)
         rows, cols, points, height = rows[keep], cols[keep], points[keep], height[keep]
@@ -157,17 +174,6 @@ class CameraPerceiver:
                 )
             )
         return observations
-
-    def _points(self, depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """The pixels' points in the robot frame (N, 3), from depth along the optical axis."""
-        position, rotation, fovy = self.cell.camera_model(self.camera)
-        h, w = depth.shape
-        focal = (h / 2) / np.tan(np.deg2rad(fovy) / 2)
-        d = depth[rows, cols]
-        camera_frame = np.stack(
-            [(cols + 0.5 - w / 2) / focal * d, -(rows + 0.5 - h / 2) / focal * d, -d], axis=-1
-        )
-        return np.asarray(position + camera_frame @ rotation.T)
 
 
 def _hue_distance(hue: np.ndarray, centre: float) -> np.ndarray:

@@ -16,12 +16,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from demoplan.errors import ModelError
+from demoplan.perception.camera import Frame, Intrinsics
 from demoplan.robots.base import Listener, MotionFailed, Pose, UnreachableTarget, Workspace
 from demoplan.scene.model import COLOURS, REACHABLE_X, REACHABLE_Y, Block, Scene
 
 if TYPE_CHECKING:
     import mink
 
+    from demoplan.perception.perceivers import CameraPerceiver
     from demoplan.robots.render import OffscreenCamera
 
 CONTROL_DT = 0.02
@@ -394,17 +396,33 @@ class SimulatedCell:
         self.timing.frames += 1
         return rgb, distance
 
-    def camera_model(self, camera: str) -> tuple[np.ndarray, np.ndarray, float]:
-        """Position, rotation (columns: right, up, backward) and vertical field of view."""
+    def camera_perceiver(self) -> CameraPerceiver:
+        """A camera perceiver on this cell's perception camera, for the scene now in the cell."""
+        from demoplan.perception.perceivers import CameraPerceiver
+
+        return CameraPerceiver(self.camera(self.scene.perception_camera), self.scene)
+
+    def camera(self, name: str) -> SimulatedCamera:
+        """One of the scene's cameras, as a source of RGB-D frames."""
+        self.scene.camera(name)  # refuses an unknown name, listing the cameras
+        return SimulatedCamera(self, name)
+
+    def frame(self, camera: str) -> Frame:
+        """An RGB-D frame of a named camera, with its model and current pose."""
         import mujoco
 
+        rgb, depth = self.render(camera, depth=True)
+        assert depth is not None
         cam = self.model.camera(camera).id
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
-        return (
-            self.data.cam_xpos[cam].copy(),
-            self.data.cam_xmat[cam].reshape(3, 3).copy(),
-            float(self.model.cam_fovy[cam]),
+        spec = self.scene.camera(camera)
+        return Frame(
+            rgb=rgb,
+            depth=depth,
+            intrinsics=Intrinsics(spec.width, spec.height, float(self.model.cam_fovy[cam])),
+            position=self.data.cam_xpos[cam].copy(),
+            rotation=self.data.cam_xmat[cam].reshape(3, 3).copy(),
         )
 
     def _renderer(self, width: int, height: int) -> OffscreenCamera:
@@ -414,6 +432,17 @@ class SimulatedCell:
         if key not in self._renderers:
             self._renderers[key] = OffscreenCamera(self.model, width, height)
         return self._renderers[key]
+
+
+class SimulatedCamera:
+    """A camera of the simulated cell behind the `Camera` interface perceivers read."""
+
+    def __init__(self, cell: SimulatedCell, name: str) -> None:
+        self.cell = cell
+        self.name = name
+
+    def read(self) -> Frame:
+        return self.cell.frame(self.name)
 
 
 @contextmanager

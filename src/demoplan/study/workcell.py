@@ -20,7 +20,6 @@ from demoplan.errors import DemoplanError, InputError
 from demoplan.execution.executor import Executor
 from demoplan.execution.result import Execution
 from demoplan.induction import Demonstration, Policy
-from demoplan.perception import CameraPerceiver
 from demoplan.planning import Plan, Planner
 from demoplan.robots.render import write_png
 from demoplan.robots.sim import SimulatedCell
@@ -48,7 +47,7 @@ class CellWorld:
         self.frames = frames
         self.say = say
         self.interference = interference
-        self.perceiver = CameraPerceiver(cell)
+        self.perceiver = cell.camera_perceiver()
         self.skills: dict[str, MoveSkill] = {}
         self._record: ScenarioRecord | None = None
         self._shots = 0
@@ -63,8 +62,9 @@ class CellWorld:
             for name, zone in blocks.items()
         ]
         self.cell.reset(self.scene.with_blocks(*placed))
+        self.perceiver = self.cell.camera_perceiver()
         self.frame("scene")
-        return self.perceiver.perceive()
+        return self.perceiver.percept().state
 
     def demonstrate(
         self, block: str, target: str, blocks: dict[str, str], zones: Sequence[str]
