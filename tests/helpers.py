@@ -2,9 +2,27 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from demoplan.induction import Demonstration
-from demoplan.study.paper import RED, scene
-from demoplan.world import Atom, Domain, Operator, Param, Problem, Task, cell_vocabulary, pos
+from demoplan.study.paper import BLUE, RED
+from demoplan.world import Atom, Domain, Operator, Param, Problem, State, Task, cell_vocabulary, pos
+
+__all__ = ["BLUE", "RED"]
+
+
+def scene(
+    blocks: dict[str, str], zones: Sequence[str], stacked: dict[str, str] | None = None
+) -> State:
+    """A perceived state: `blocks` maps block → zone it sits on, `stacked` block → block below.
+    Colours come from the block names; empty zones and clear blocks are derived."""
+    stacked = stacked or {}
+    atoms = {Atom("at", (b, z)) for b, z in blocks.items()}
+    atoms |= {Atom("on", (b, below)) for b, below in stacked.items()}
+    atoms |= {Atom(b.split("_")[0], (b,)) for b in [*blocks, *stacked]}
+    atoms |= {Atom("empty", (z,)) for z in zones if z not in blocks.values()}
+    atoms |= {Atom("clear", (b,)) for b in [*blocks, *stacked] if b not in stacked.values()}
+    return frozenset(atoms)
 
 
 def move_demo(

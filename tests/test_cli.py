@@ -71,7 +71,9 @@ def test_plan_prints_ipc_lines_and_says_it_validated(
     assert code == 0 and err == ""
     lines = out.splitlines()
     assert all(line.startswith("(moveObject ") for line in lines[:-1]) and len(lines) == 5
-    assert lines[-1].startswith("; validated: 4 step(s) reach the goal (fast-downward")
+    assert lines[-1].startswith(
+        "; validated against the model: 4 step(s) reach the goal (fast-downward"
+    )
 
 
 def test_plan_optimal_with_another_engine(
@@ -81,7 +83,8 @@ def test_plan_optimal_with_another_engine(
     code, out, _ = run(
         ["plan", str(domain), str(problem), "--planner", "pyperplan-opt", "--optimal"], capsys
     )
-    assert code == 0 and "; validated: 4 step(s)" in out and "pyperplan-opt, optimal" in out
+    assert code == 0 and "; validated against the model: 4 step(s)" in out
+    assert "pyperplan-opt, optimal" in out
 
 
 def test_no_plan_exits_1_with_the_reason(
@@ -267,7 +270,9 @@ def test_console_script_runs_the_scenarios_without_a_traceback() -> None:
         timeout=120,
     )
     assert done.returncode == 0, done.stderr
-    assert "Scenario 4" in done.stdout and "Plan (3 step(s), validated)" in done.stdout
+    assert "Scenario 4" in done.stdout
+    assert "Plan: 3 step(s), validated against the model" in done.stdout
+    assert "from a model of the cell" in done.stdout
     assert "Traceback" not in done.stderr
     bad = subprocess.run(
         [sys.executable, "-m", "demoplan.cli", "plan", "x.pddl", "y.pddl"],

@@ -2,9 +2,8 @@ from __future__ import annotations
 
 from demoplan.diagnosis import SuggestionKind, diagnose, explain, relaxed_reachability
 from demoplan.induction import Policy, RemovePrecondition, learn_operator
-from demoplan.study.paper import BLUE, RED, scene
 from demoplan.world import Atom, Domain, Problem, Task, Vocabulary, neg, pos
-from helpers import impossible_rearrangement, move_demo, rearrangement
+from helpers import BLUE, RED, impossible_rearrangement, move_demo, rearrangement, scene
 
 
 def test_a_step_that_worked_only_reports_unlearned_side_effects(vocab: Vocabulary) -> None:

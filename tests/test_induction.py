@@ -20,9 +20,8 @@ from demoplan.induction import (
     proposals,
 )
 from demoplan.induction.evidence import Support
-from demoplan.study.paper import BLUE, RED, scene
 from demoplan.world import Atom, Vocabulary, neg, pos
-from helpers import move_demo
+from helpers import BLUE, RED, move_demo, scene
 
 
 def strs(literals: object) -> set[str]:

@@ -7,12 +7,16 @@ import itertools
 import pytest
 
 from demoplan.diagnosis import SuggestionKind, diagnose, explain
+from demoplan.execution.symbolic import SymbolicWorld
 from demoplan.induction import AddEffect, AddPrecondition, Lift, Policy, learn_operator
+from demoplan.induction.evidence import Support
 from demoplan.planning import Outcome, Planner, plan
-from demoplan.study.paper import BLUE, RED, PaperStudy, scene
+from demoplan.scene import load_scene
+from demoplan.study.paper import PaperStudy, ScenarioOutcome
+from demoplan.workbench import Workbench
 from demoplan.world import Atom, Domain, Operator, Problem, Task, Vocabulary, pos, simulate
 from demoplan.world.language import operator_sentences
-from helpers import MOVE_OBJECT, move_demo
+from helpers import BLUE, MOVE_OBJECT, RED, move_demo, scene
 
 
 def task_for(
@@ -136,21 +140,41 @@ def test_scenario_4_swap_via_a_third_zone_in_three_steps(
 
 
 @pytest.mark.parametrize("policy", list(Policy))
-def test_the_whole_protocol_runs_and_ends_with_the_swap(policy: Policy, planner: Planner) -> None:
-    lines: list[str] = []
-    records = PaperStudy(planner, policy, say=lines.append).run()
-    outcomes = [r.outcome for r in records]
-    assert outcomes[0] == "taught"
-    assert outcomes[1] == "success"
+def test_the_whole_protocol_runs_through_the_workbench(policy: Policy, planner: Planner) -> None:
+    scene = load_scene()
+    bench = Workbench(SymbolicWorld(scene), planner, policy=policy)
+    study = PaperStudy(bench, scene, policy)
+    records = study.run()
+    assert study.as_expected, [r.outcome for r in records]
+    s3, s4 = records[2].to_json(), records[3].to_json()
     if policy is Policy.CHANGED:
-        assert outcomes[2] == "fixed: the model now refuses to stack onto an occupied zone"
-        assert any("zone A is empty" in line for line in records[2].diagnosis)
+        assert records[2].outcome is ScenarioOutcome.FIXED
+        assert any("'zone A is empty'" in line for line in s3["diagnosis"])
+        assert s3["fixes"][0] == "add the condition 'zone A is empty'"
     else:
-        assert outcomes[2].startswith("refused")  # the safe learner never stacks onto blue
-        assert records[2].diagnosis == []
-    assert outcomes[3] == "success"
-    assert len(records[3].plans[-1]) == 3
-    assert any("Plan (3 step(s), validated)" in line for line in lines)
+        assert records[2].outcome is ScenarioOutcome.REFUSED  # never stacks onto blue
+        assert s3["diagnosis"] == [] and s3["executed_steps"] == []
+    assert len(s4["plans"][0]) == 3
+    # The person put the blue block back after the first move: the robot replanned.
+    assert len(s4["plans"]) == 2 and any("scene changed" in n for n in s4["notes"])
+    assert {"the red block is on zone A", "the blue block is on zone D"} <= set(
+        s4["perceived_final_state"]
+    )
+
+
+def test_the_robots_successful_steps_are_evidence_for_proposals(planner: Planner) -> None:
+    """After the blue block was moved in scenario 2, "the block is red" no longer held every
+    time the action was done, so it is not offered as a condition any more."""
+    scene = load_scene()
+    bench = Workbench(SymbolicWorld(scene), planner)
+    study = PaperStudy(bench, scene)
+    study.scenario_1()
+    before = {p.sentence: p.support for p in bench.view("moveObject").proposals}
+    assert before["the red block is red"] is Support.ALL
+    study.scenario_2()
+    after = {p.sentence: p.support for p in bench.view("moveObject").proposals}
+    assert after["the block is red"] is Support.SOME
+    assert len(bench.action("moveObject").action.executions) == 1
 
 
 def test_one_red_demonstration_never_yields_an_unsafe_plan(

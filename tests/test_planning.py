@@ -5,9 +5,8 @@ import pytest
 from demoplan.errors import PlanningError
 from demoplan.induction import learn_operator
 from demoplan.planning import FastDownward, Outcome, Plan, Planner, make_planner, plan, validate
-from demoplan.study.paper import BLUE, RED, scene
 from demoplan.world import Domain, Problem, Task, Vocabulary, pos
-from helpers import impossible_rearrangement, move_demo, rearrangement
+from helpers import BLUE, RED, impossible_rearrangement, move_demo, rearrangement, scene
 
 
 def optimal_length(permutation: list[int]) -> int:

@@ -3,21 +3,23 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from demoplan.demonstration import demonstrate_move
 from demoplan.errors import DemoplanError, PlanningError
+from demoplan.execution.cell import CellWorld
 from demoplan.execution.executor import Executor
 from demoplan.execution.result import Outcome
-from demoplan.induction import Lift, Policy, learn_operator
+from demoplan.execution.world import Taught
+from demoplan.induction import Demonstration, Lift, Policy, learn_operator
 from demoplan.perception import PosePerceiver, scene_objects
 from demoplan.planning import Plan, Planner
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import Block, Scene, Zone
-from demoplan.skills import MoveSkill, learn_move_skill, perform_move
+from demoplan.skills import perform_move
 from demoplan.study.workcell import run_study
 from demoplan.world import Domain, Problem, Task, cell_vocabulary, pos
 
@@ -26,26 +28,34 @@ VOCAB = cell_vocabulary()
 
 
 @pytest.fixture(scope="module")
-def taught(cell: SimulatedCell, scene: Scene) -> tuple[MoveSkill, object]:
-    cell.reset(scene)
-    recording = demonstrate_move(cell, cell.camera_perceiver(), scene, "red_block", "A", seed=5)
-    from demoplan.demonstration import segment
-
-    return learn_move_skill(recording, scene.table.height), segment(recording)
+def world(scene: Scene) -> Iterator[CellWorld]:
+    with CellWorld(scene) as w:
+        yield w
 
 
-def model_task(cell: SimulatedCell, goal: dict[str, str], demo: object) -> Task:
+@pytest.fixture(scope="module")
+def cell(world: CellWorld) -> SimulatedCell:
+    return world.cell
+
+
+@pytest.fixture(scope="module")
+def taught(world: CellWorld, scene: Scene) -> Taught:
+    world.arrange(scene)
+    done = world.demonstrate("red_block", "A", seed=5)
+    assert done.skill is not None
+    return done
+
+
+def model_task(world: CellWorld, goal: dict[str, str], demo: Demonstration) -> Task:
     """The paper's final model, learned from the recorded demonstration with every change
     counted, and the cell's perceived state as the initial state."""
-    from demoplan.induction import Demonstration
-
-    assert isinstance(demo, Demonstration)
     anonymous = Demonstration(demo.action, demo.roles, demo.objects, demo.pre, demo.post)
     op = learn_operator([anonymous], VOCAB, policy=Policy.CHANGED).operator
-    init = cell.camera_perceiver().percept().state
+    init = world.observe().state
     goals = tuple(pos("at", b, z) for b, z in goal.items())
     return Task(
-        Domain("cell", VOCAB, (op,)), Problem("p", "cell", scene_objects(cell.scene), init, goals)
+        Domain("cell", VOCAB, (op,)),
+        Problem("p", "cell", scene_objects(world.scene), init, goals),
     )
 
 
@@ -56,12 +66,13 @@ def model_task(cell: SimulatedCell, goal: dict[str, str], demo: object) -> Task:
 def test_the_taught_motion_generalises_to_other_blocks_and_zones(
     cell: SimulatedCell,
     scene: Scene,
-    taught: tuple[MoveSkill, object],
+    taught: Taught,
     block: str,
     start: str,
     target: str,
 ) -> None:
-    skill, _ = taught
+    skill = taught.skill
+    assert skill is not None
     cell.reset(scene.with_blocks(Block(block.removesuffix("_block"), zone=start)))
     eyes = cell.camera_perceiver()
     seen = eyes.observations_by_name()
@@ -76,8 +87,9 @@ def test_the_taught_motion_generalises_to_other_blocks_and_zones(
     assert not cell.suction
 
 
-def test_the_skill_works_in_another_layout(taught: tuple[MoveSkill, object], scene: Scene) -> None:
-    skill, _ = taught
+def test_the_skill_works_in_another_layout(taught: Taught, scene: Scene) -> None:
+    skill = taught.skill
+    assert skill is not None
     layout = Scene(
         zones=(Zone("P", 0.46, -0.66), Zone("Q", 0.70, -0.12)),
         table=scene.table,
@@ -97,86 +109,100 @@ def test_the_skill_works_in_another_layout(taught: tuple[MoveSkill, object], sce
         assert "(at purple_block Q)" in {str(a) for a in eyes.percept().state}
 
 
-def executor(
-    cell: SimulatedCell, scene: Scene, planner: Planner, taught: tuple[MoveSkill, object]
-) -> Executor:
-    skill, demo = taught
-    return Executor(
-        cell,
-        cell.camera_perceiver(),
-        scene,
-        planner,
-        {"moveObject": skill},
-        [demo],
-        say=lambda _: None,
-    )
+def executor(world: CellWorld, planner: Planner, taught: Taught) -> Executor:
+    assert taught.skill is not None
+    world.skills = {"moveObject": taught.skill}
+    return Executor(world, planner, {"moveObject": [taught.demonstration]}, say=lambda _: None)
 
 
 def test_a_swap_is_executed_and_the_goal_verified_by_perception(
-    cell: SimulatedCell, scene: Scene, planner: Planner, taught: tuple[MoveSkill, object]
+    world: CellWorld, scene: Scene, planner: Planner, taught: Taught
 ) -> None:
-    cell.reset(scene.with_blocks(Block("blue", zone="A"), Block("red", zone="D")))
-    task = model_task(cell, {"red_block": "A", "blue_block": "D"}, taught[1])
-    result = executor(cell, scene, planner, taught).run(task)
+    world.arrange(scene.with_blocks(Block("blue", zone="A"), Block("red", zone="D")))
+    task = model_task(world, {"red_block": "A", "blue_block": "D"}, taught.demonstration)
+    result = executor(world, planner, taught).run(task)
     assert result.outcome is Outcome.SUCCESS and len(result.steps) == 3 and result.replans == 0
-    assert task.goal_reached(PosePerceiver(cell).percept().state)
+    assert task.goal_reached(PosePerceiver(world.cell).percept().state)
 
 
 def test_a_person_moving_a_block_mid_plan_makes_the_robot_replan(
-    cell: SimulatedCell, scene: Scene, planner: Planner, taught: tuple[MoveSkill, object]
+    world: CellWorld, scene: Scene, planner: Planner, taught: Taught
 ) -> None:
-    cell.reset(scene.with_blocks(Block("blue", zone="A"), Block("red", zone="D")))
-    task = model_task(cell, {"red_block": "A", "blue_block": "D"}, taught[1])
+    world.arrange(scene.with_blocks(Block("blue", zone="A"), Block("red", zone="D")))
+    task = model_task(world, {"red_block": "A", "blue_block": "D"}, taught.demonstration)
 
     def person(index: int) -> None:
         if index == 1:  # after the first move, blue goes back onto A
-            zone = scene.zone("A")
-            cell.put_block("blue_block", zone.x, zone.y)
+            world.place_by_hand("blue_block", "A")
 
-    result = executor(cell, scene, planner, taught).run(task, between_steps=person)
+    result = executor(world, planner, taught).run(task, between_steps=person)
     assert result.replans == 1
     assert any("scene changed before step 2" in m for m in result.messages)
     assert result.outcome is Outcome.SUCCESS
-    assert task.goal_reached(PosePerceiver(cell).percept().state)
+    assert task.goal_reached(PosePerceiver(world.cell).percept().state)
 
 
 def test_the_scenario_3_model_really_stacks_and_the_monitor_sees_it(
-    cell: SimulatedCell, scene: Scene, planner: Planner, taught: tuple[MoveSkill, object]
+    world: CellWorld, scene: Scene, planner: Planner, taught: Taught
 ) -> None:
-    _, demo = taught
-    naive = learn_operator([demo], VOCAB, policy=Policy.CHANGED, lift=()).operator  # type: ignore[list-item]
+    naive = learn_operator([taught.demonstration], VOCAB, policy=Policy.CHANGED, lift=()).operator
     op = Lift("red_block", "obj", "block").apply(naive)
-    cell.reset(scene.with_blocks(Block("blue", zone="A"), Block("red", zone="D")))
-    init = cell.camera_perceiver().percept().state
-    objects = {o: t for o, t in scene_objects(cell.scene).items() if o not in ("A", "D")}
-    objects["M"] = "zone"
+    world.arrange(scene.with_blocks(Block("blue", zone="A"), Block("red", zone="D")))
+    init = world.observe().state
+    objects = {o: t for o, t in scene_objects(world.scene).items() if o not in ("A", "D")}
     task = Task(
         Domain("cell", VOCAB, (op,), {"A": "zone", "D": "zone"}),
         Problem("p", "cell", objects, init, (pos("at", "red_block", "A"),)),
     )
-    result = executor(cell, scene, planner, taught).run(task)
-    assert result.outcome is Outcome.STEP_FAILED
-    red, blue = cell.block_poses()["red_block"][0], cell.block_poses()["blue_block"][0]
+    result = executor(world, planner, taught).run(task)
+    assert result.outcome is Outcome.STEP_FAILED and result.failure is None
+    poses = world.cell.block_poses()
+    red, blue = poses["red_block"][0], poses["blue_block"][0]
     assert red[2] - blue[2] == pytest.approx(0.045, abs=0.003)  # physically on top of it
     assert "(on red_block blue_block)" in {str(a) for a in result.final_state}
     assert (
         result.diagnosis is not None
         and result.diagnosis.suggestions[0].sentence == "zone A is empty"
     )
-    assert not cell.suction and "(held red_block)" not in {str(a) for a in result.final_state}
+    assert not world.cell.suction
+    assert "(held red_block)" not in {str(a) for a in result.final_state}
 
 
 def test_an_unvalidated_plan_is_never_executed(
-    cell: SimulatedCell, scene: Scene, planner: Planner, taught: tuple[MoveSkill, object]
+    world: CellWorld, scene: Scene, planner: Planner, taught: Taught
 ) -> None:
-    cell.reset(scene.with_blocks(Block("blue", zone="A"), Block("red", zone="D")))
-    task = model_task(cell, {"red_block": "A"}, taught[1])
-    before = cell.block_poses()["red_block"][0].copy()
+    world.arrange(scene.with_blocks(Block("blue", zone="A"), Block("red", zone="D")))
+    task = model_task(world, {"red_block": "A"}, taught.demonstration)
+    before = world.cell.block_poses()["red_block"][0].copy()
     with pytest.raises(PlanningError, match="not applicable"):
-        executor(cell, scene, planner, taught).run(
+        executor(world, planner, taught).run(
             task, initial=Plan((("moveObject", ("red_block", "D", "A")),))
         )
-    assert np.allclose(cell.block_poses()["red_block"][0], before)
+    assert np.allclose(world.cell.block_poses()["red_block"][0], before)
+
+
+def test_a_step_without_a_taught_motion_is_a_robot_failure_not_a_crash(
+    world: CellWorld, scene: Scene, planner: Planner, taught: Taught
+) -> None:
+    world.arrange(scene.with_blocks(Block("red", zone="D")))
+    task = model_task(world, {"red_block": "A"}, taught.demonstration)
+    run = Executor(world, planner, {}, say=lambda _: None)
+    world.skills = {}
+    result = run.run(task)
+    assert result.outcome is Outcome.STEP_FAILED and result.diagnosis is None
+    assert result.failure is not None and result.failure.value == "no taught motion"
+    assert "teach it by demonstration" in result.steps[-1].note
+
+
+def with_distractor(scene: Scene) -> Scene:
+    """The paper's cell with a fourth zone E and a green block on it."""
+    zones = (*scene.zones, Zone("E", 0.47, -0.60))
+    return Scene(
+        zones=zones,
+        blocks=(*scene.blocks, Block("green", zone="E")),
+        table=scene.table,
+        cameras=scene.cameras,
+    )
 
 
 @pytest.mark.parametrize("policy", [Policy.CHANGED, Policy.CONSERVATIVE])
@@ -184,28 +210,48 @@ def test_demoplan_study_end_to_end(
     tmp_path: Path, planner: Planner, scene: Scene, policy: Policy
 ) -> None:
     report = tmp_path / "report"
-    records = run_study(scene, planner, policy, report, say=lambda _: None)
+    layout = with_distractor(scene) if policy is Policy.CHANGED else scene
+    result = run_study(layout, planner, policy, report)
+    assert result.as_expected, [r.outcome for r in result.records]
     log = json.loads((report / "log.json").read_text())
     outcomes = [s["outcome"] for s in log["scenarios"]]
-    assert [r.outcome for r in records] == outcomes
-    assert outcomes[0] == "taught" and outcomes[1] == "success" and outcomes[3] == "success"
+    assert outcomes == list(result.expected)
     s3, s4 = log["scenarios"][2], log["scenarios"][3]
+    text = (report / "report.md").read_text()
+    scenario_3 = text[text.index("## Scenario 3") : text.index("## Scenario 4")]
     if policy is Policy.CHANGED:
-        assert outcomes[2].startswith("fixed")
         assert s3["executed_steps"] == ["(moveObject red_block)"]
         assert any("'zone A is empty'" in line for line in s3["diagnosis"])
         assert "the red block is on the blue block" in s3["perceived_final_state"]
+        # In the order it happened: the plan that stacked red on blue, the diagnosis, then
+        # the model with "zone A is empty", then why there is no plan any more.
+        order = [
+            scenario_3.index("**Plan**"),
+            scenario_3.index("Diagnosis:"),
+            scenario_3.index("add the condition 'zone A is empty'"),
+            scenario_3.index("**Why no plan:**"),
+        ]
+        assert order == sorted(order)
+        assert "(empty A)" not in scenario_3[: order[2]]
+        # The distractor is in the cell, in the log and in every frame's scene, never moved.
+        assert "green_block" in log["blocks"]
+        assert "the green block is on zone E" in s4["perceived_final_state"]
+        assert all("green_block" not in step for p in s4["plans"] for step in p)
     else:
-        assert outcomes[2].startswith("refused") and s3["executed_steps"] == []
-    assert len(s4["plan"]) == 3 and any("scene changed" in n for n in s4["notes"])
+        assert s3["executed_steps"] == [] and s3["explanations"]
+    assert len(s4["plan"]) == 3
+    assert any("scene changed" in line for line in s4["notes"])
     assert {"the red block is on zone A", "the blue block is on zone D"} <= set(
         s4["perceived_final_state"]
     )
     assert "(:action moveObject" in s4["operator_pddl"]
-    text = (report / "report.md").read_text()
-    assert "## Scenario 4" in text and "![" in text
-    for frame in s4["frames"]:
-        assert (report / frame["file"]).stat().st_size > 1000
+    assert "## Scenario 4" in text and "*during (moveObject" in text
+    frames = [
+        line[line.rindex("](") + 2 : -1] for line in text.splitlines() if line.startswith("![")
+    ]
+    assert frames and all((report / f).stat().st_size > 1000 for f in frames)
+    library = report / "library" / "actions" / "moveObject" / "action.json"
+    assert json.loads(library.read_text())["changes"]
 
 
 def test_the_study_needs_its_zones(tmp_path: Path, planner: Planner, scene: Scene) -> None:
@@ -217,5 +263,5 @@ def test_the_study_needs_its_zones(tmp_path: Path, planner: Planner, scene: Scen
     (tmp_path / "report").mkdir()
     (tmp_path / "report" / "keep.txt").write_text("earlier report")
     with pytest.raises(DemoplanError, match="needs zones named A, D, M; this scene lacks D, M"):
-        run_study(other, planner, Policy.CHANGED, tmp_path / "report", say=lambda _: None)
+        run_study(other, planner, Policy.CHANGED, tmp_path / "report")
     assert (tmp_path / "report" / "keep.txt").read_text() == "earlier report"

@@ -45,6 +45,11 @@ class LearningError(DemoplanError):
     """Demonstrations that cannot be turned into an operator as asked."""
 
 
+class RobotError(DemoplanError):
+    """The robot (or its camera) could not do what was asked: not the input's fault, nor the
+    model's. The command line exits with its own code for these."""
+
+
 class PlanningError(DemoplanError):
     """The planner could not be run, or returned something that is not a valid plan."""
 

@@ -10,7 +10,9 @@ from demoplan.errors import InputError
 
 
 def write_atomically(path: str | Path, data: str | bytes) -> Path:
-    """Write next to the target and rename over it; unwritable places are an `InputError`."""
+    """Write next to the target, flush it to disk and rename it over the target, then flush
+    the folder: a crash at any moment leaves the old file or the new one, never a part.
+    Unwritable places are an `InputError`."""
     path = Path(path)
     if path.is_dir():
         raise InputError(path, None, "is a folder; give a file name to write")
@@ -22,8 +24,20 @@ def write_atomically(path: str | Path, data: str | bytes) -> Path:
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data.encode() if isinstance(data, str) else data)
+            handle.flush()
+            os.fsync(handle.fileno())
         os.replace(tmp, path)
+        _sync_folder(path.parent)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def _sync_folder(folder: Path) -> None:
+    # The rename is durable only once the folder's entry is on disk too.
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)

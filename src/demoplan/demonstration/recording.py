@@ -51,7 +51,10 @@ class Recording:
         return float((len(self.t) - 1) / (self.t[-1] - self.t[0])) if len(self.t) > 1 else 0.0
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
+        return write_atomically(Path(path), self.to_bytes())
+
+    def to_bytes(self) -> bytes:
+        """The `.npz` file's content."""
         meta = {
             "format": FORMAT,
             "action": self.action,
@@ -72,7 +75,7 @@ class Recording:
             suction=self.suction,
             meta=np.array(json.dumps(meta)),
         )
-        return write_atomically(path, buffer.getvalue())
+        return buffer.getvalue()
 
     @classmethod
     def load(cls, path: str | Path) -> Recording:

@@ -1,9 +1,11 @@
 """From recorded motion to a symbolic demonstration.
 
 The vacuum switching on and off marks the grasp and the release. The manipulated object is the
-block under the cup at the grasp, in the scene seen before; the source zone is where that block
-stood; the target zone is the zone under the cup at the release. The core gets a
-`Demonstration` of `moveObject(obj, from, to)` with the perceived states before and after.
+block under the cup at the grasp, in the scene seen before; the source is what that block stood
+on (a zone, or the block under it), the target what it stands on after (a zone, or the block it
+was put on). The core gets a `Demonstration` of `moveObject(obj, from, to)` with the perceived
+states before and after; a move off or onto a block is a demonstration whose role is a block, so
+its facts (`on(obj, from)`, `clear(from)`) can be learned.
 """
 
 from __future__ import annotations
@@ -27,8 +29,12 @@ class Segments:
     grasp: int  # sample index where the vacuum came on
     release: int  # sample index where it went off
     block: str
+    #: What the block stood on before and after (a zone or a block) ...
     source: str
     target: str
+    #: ... and the zones under it then.
+    source_zone: str
+    target_zone: str
 
 
 def find_segments(recording: Recording, table: float | None = None) -> Segments:
@@ -61,18 +67,25 @@ def find_segments(recording: Recording, table: float | None = None) -> Segments:
             f"no block under the cup at the grasp (t={recording.t[grasp]:.2f} s); the nearest, "
             f"{block.name}, is {np.hypot(block.x - cup[0], block.y - cup[1]) * 1000:.0f} mm away"
         )
-    source = _zone_of(block.name, recording.before)
+    source_zone = _zone_of(block.name, recording.before)
     release_at = recording.ee_position[release]
-    target = next(
+    target_zone = next(
         (z.name for z in recording.zones if z.contains(release_at[0], release_at[1])), None
     )
-    if source is None:
+    if source_zone is None:
         raise SegmentationError(f"{block.name} was on no zone before the demonstration")
-    if target is None:
+    if target_zone is None:
         raise SegmentationError(
             f"the block was released at ({release_at[0]:.3f}, {release_at[1]:.3f}), over no zone"
         )
-    return Segments(grasp, release, block.name, source, target)
+    source = _support(block.name, recording.before) or source_zone
+    target = _support(block.name, recording.after)
+    if target is None:
+        raise SegmentationError(
+            f"{block.name} stands on nothing the camera recognises after the demonstration "
+            f"(released over zone {target_zone}): set it down on a zone or a block"
+        )
+    return Segments(grasp, release, block.name, source, target, source_zone, target_zone)
 
 
 def segment(recording: Recording, source: str = "") -> Demonstration:
@@ -91,6 +104,14 @@ def segment(recording: Recording, source: str = "") -> Demonstration:
         manipulated="obj",
         source=source or "recorded demonstration",
     )
+
+
+def _support(block: str, s: State) -> str | None:
+    """What a block rests on: its zone, or the block under it."""
+    for atom in s:
+        if atom.predicate in ("at", "on") and atom.args[0] == block:
+            return atom.args[1]
+    return None
 
 
 def _zone_of(block: str, s: State) -> str | None:

@@ -15,7 +15,7 @@ import numpy as np
 
 from demoplan.demonstration.recording import Recorder, Recording, recording_from
 from demoplan.demonstration.teleop import TICK, Teleoperator
-from demoplan.errors import DemoplanError
+from demoplan.errors import RobotError
 from demoplan.perception.observe import Observation, Percept
 from demoplan.robots.base import MotionFailed, Robot
 from demoplan.scene.model import Scene, Zone
@@ -79,7 +79,7 @@ class ScriptedTeacher:
         self.reach(top + [0, 0, 0.003], precision=0.001, slow=True)
         self.teleop.hold(0.2)
         if self.teleop.toggle_suction() is None:
-            raise DemoplanError(f"the suction cup did not catch {block.name}")
+            raise RobotError(f"the suction cup did not catch {block.name}")
         self.teleop.hold(0.2)
         grip = self.robot.ee_pose().position - top  # where the cup sits on the block
         self.reach(top + [0, 0, 0.12 + self.rng.uniform(0, 0.04)])
@@ -107,9 +107,7 @@ def demonstrate_move(
     before_blocks, before = _complete_look(eyes, "before")
     seen = {o.name: o for o in before_blocks}
     if block not in seen:
-        raise DemoplanError(
-            f"the teacher cannot see {block}; it sees {', '.join(seen) or 'nothing'}"
-        )
+        raise RobotError(f"the teacher cannot see {block}; it sees {', '.join(seen) or 'nothing'}")
     target = scene.zone(zone)
     below = [o for o in before_blocks if target.contains(o.x, o.y) and o.name != block]
     support = max((o.top for o in below), default=0.0)
@@ -134,7 +132,7 @@ def _complete_look(eyes: Eyes, when: str) -> tuple[list[Observation], Percept]:
     when the world before and after it is known."""
     observations, percept = eyes.look()
     if percept.unseen:
-        raise DemoplanError(
+        raise RobotError(
             f"the camera cannot see {', '.join(sorted(percept.unseen))} {when} the "
             "demonstration; clear the view (park the arm, move what hides it) and demonstrate again"
         )

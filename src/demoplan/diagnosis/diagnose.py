@@ -154,7 +154,8 @@ def _missing_preconditions(
                     SuggestionKind.MISSING_PRECONDITION,
                     AddPrecondition(lit),
                     literal_sentence(lit, terms, vocabulary),
-                    f"held before every demonstration ({ev.demos}) but not before this step",
+                    f"held every time the action was shown or done ({ev.demos}) but not before "
+                    "this step",
                     2.0 + relevance + (0.1 if positive else 0.0),
                 )
             )
@@ -189,7 +190,8 @@ def _missing_effects(
                 SuggestionKind.MISSING_EFFECT,
                 AddEffect(lit),
                 literal_sentence(lit, terms, vocabulary),
-                f"every demonstration ({ev.demos}) changed it{now}, but the model does not "
+                f"every time the action was shown or done ({ev.demos}) it changed{now}, but the "
+                "model does not "
                 "predict it",
                 1.5 + (0.3 if seen_now else 0.0),
             )

@@ -60,6 +60,8 @@ def relaxed_reachability(task: Task) -> Reachability:
 class Reason:
     sentence: str
     suggestion: Edit | None = None
+    #: The action the suggestion changes.
+    action: str = ""
 
 
 @dataclass(frozen=True)
@@ -89,11 +91,17 @@ class Explanation:
         return out
 
     def suggestions(self) -> list[Edit]:
-        seen: list[Edit] = []
+        return [edit for _, edit, _ in self.fixes()]
+
+    def fixes(self) -> list[tuple[str, Edit, str]]:
+        """Each suggested edit once: the action it changes, the edit, and the reason."""
+        seen: list[tuple[str, Edit, str]] = []
         for problem in self.unreachable:
             for reason in problem.reasons:
-                if reason.suggestion is not None and reason.suggestion not in seen:
-                    seen.append(reason.suggestion)
+                if reason.suggestion is None:
+                    continue
+                if all(edit != reason.suggestion for _, edit, _ in seen):
+                    seen.append((reason.action, reason.suggestion, reason.sentence))
         return seen
 
 
@@ -147,7 +155,9 @@ def _reasons(
             need = literal_sentence(lifted, terms, vocab)
             facts = [literal_sentence(g.negate(), objects, vocab) for g in examples[:2]]
             suggestion: Edit | None = RemovePrecondition(lifted)
-            reasons.append(Reason(f"{op.name} needs '{need}'; {' and '.join(facts)}", suggestion))
+            reasons.append(
+                Reason(f"{op.name} needs '{need}'; {' and '.join(facts)}", suggestion, op.name)
+            )
     return reasons or [Reason("the actions that could make it true never become applicable")]
 
 
@@ -233,7 +243,7 @@ def _constant_mismatch(
     if effect_kind == "delete":
         text = f"{op.name} only ever ends {quote_list(sentences)}"
     if not clashing:
-        return Reason(text + "; the goal's objects are of the wrong type for it")
+        return Reason(text + "; the goal's objects are of the wrong type for it", action=op.name)
     constant = clashing[0]
     type_ = objects.get(constant, "object")
     name = roles.get(constant) or _param_name(op, type_)
@@ -241,6 +251,7 @@ def _constant_mismatch(
         f"{text}: it was taught with {phrase(constant, objects, vocab)} and is fixed to it; "
         f"generalise it to any {type_}",
         Lift(constant, name, type_),
+        op.name,
     )
 
 

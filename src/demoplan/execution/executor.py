@@ -1,36 +1,42 @@
-"""Executing a validated plan on a robot, watching every step.
+"""Executing a validated plan in a world, watching every step: the only place that monitors.
 
-Before each step the scene is perceived and compared with what the model expects at that point;
-after it, with the model's prediction. Three things can happen:
+A `World` is where steps happen and are seen: the simulated work cell (the arm performs the
+taught motion, the camera reads the scene) or the symbolic world (a model of the cell's true
+dynamics). Before each step the world is observed and compared with what the model expects at
+that point; after it, with the model's prediction:
 
 * everything as predicted — carry on;
 * the step did its job but the scene differs elsewhere (a person moved a block, or the model
   does not know a side effect) — replan from the perceived state and carry on;
-* the step's own effects did not happen — stop (the skill has already set down anything it held
-  and retreated), report expected against observed in sentences, and return the diagnosis.
+* the step's own effects did not happen — stop, report expected against observed in sentences,
+  and return the diagnosis (only when the robot did its part: a failed motion is the robot's
+  fault, not the model's);
+* the camera cannot see what the step needs (an object, or a fact the step depends on) — stop
+  and say what it cannot see: the robot never acts on a fact it did not observe.
 
-A plan is only ever executed after the planner's plan was validated on the model.
+A plan is only ever executed after it was validated on the model. `Run` executes one step at a
+time (what a person stepping through a plan uses); `Executor.run` runs it to the end.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from demoplan.diagnosis import diagnose, explain
 from demoplan.execution.result import Execution, Outcome, StepRecord
+from demoplan.execution.world import World
 from demoplan.induction import Demonstration
-from demoplan.perception.observe import Observation
-from demoplan.perception.perceivers import CameraPerceiver
 from demoplan.planning import Plan, Planner, plan, validate
 from demoplan.planning.base import Step
-from demoplan.robots.base import Robot
-from demoplan.scene.model import Scene
-from demoplan.skills import Failure, MoveSkill, perform_move
-from demoplan.world.language import sentence
-from demoplan.world.model import State
+from demoplan.world.language import no_longer, sentence
+from demoplan.world.model import Atom, State
 from demoplan.world.task import Task
+
+if TYPE_CHECKING:
+    from demoplan.world.percept import Percept
 
 #: Called before each step with its index: where a scripted person may change the scene.
 BetweenSteps = Callable[[int], None]
@@ -39,147 +45,203 @@ BetweenSteps = Callable[[int], None]
 class Executor:
     def __init__(
         self,
-        robot: Robot,
-        perceiver: CameraPerceiver,
-        scene: Scene,
+        world: World,
         planner: Planner,
-        skills: dict[str, MoveSkill],
-        demos: Sequence[Demonstration],
+        evidence: Mapping[str, Sequence[Demonstration]],
         say: Callable[[str], None] = print,
-        frame: Callable[[str], None] | None = None,
+        max_replans: int = 10,
     ) -> None:
-        self.robot = robot
-        self.perceiver = perceiver
-        self.scene = scene
+        self.world = world
         self.planner = planner
-        self.skills = skills
-        self.demos = list(demos)
+        self.evidence = evidence
         self.say = say
-        self.frame = frame or (lambda label: None)
+        self.max_replans = max_replans
+
+    def start(self, task: Task, initial: Plan) -> Run:
+        """A run of `initial`, which must be a plan the model validates for `task`."""
+        validate(task, initial)  # never execute a plan the model does not vouch for
+        return Run(self, task, list(initial.steps))
 
     def run(
         self,
         task: Task,
         initial: Plan | None = None,
-        max_replans: int = 10,
         between_steps: BetweenSteps | None = None,
     ) -> Execution:
-        """Execute `initial` (a plan validated for `task`) or a plan found now."""
-        result = Execution(Outcome.NO_PLAN)
+        """Execute `initial` (a plan validated for `task`) or a plan found now, to the end."""
         if initial is None:
             found = plan(task, self.planner)
             if not found.solved or found.plan is None:
-                result.explanation = explain(task)
-                return result
+                return Execution(Outcome.NO_PLAN, explanation=explain(task))
             initial = found.plan
-        validate(task, initial)  # never execute a plan the model does not vouch for
-        steps = list(initial.steps)
-        result.plans.append(list(steps))
-        expected = task.problem.init
-        index = 0
-        while steps:
+        current = self.start(task, initial)
+        while not current.done:
             if between_steps is not None:
-                between_steps(index)
-            blocks, percept = self.perceiver.look()
-            seen = percept.state
-            if seen != expected:
-                changes = self._changes(expected, seen, task)
-                self.say(f"    The scene changed: {changes}. Replanning from what I see.")
-                result.messages.append(f"scene changed before step {index + 1}: {changes}")
-                task = _from(task, seen)
-                replanned = self._replan(task, result, max_replans)
-                if replanned is None:
-                    result.final_state = seen
-                    return result
-                steps = replanned
-                expected = seen
-                if not steps:
-                    break
-            step = steps.pop(0)
-            record = self._step(task, step, expected, blocks)
-            result.steps.append(record)
-            index += 1
-            ground = task.ground_action(*step)
-            if record.failure is not None or not ground.effects_hold(record.observed):
-                result.outcome = Outcome.STEP_FAILED
-                result.failure = record.failure or "effects not observed"
-                result.diagnosis = diagnose(
-                    task.domain.operator(step[0]), step[1], expected, record.predicted,
-                    record.observed, self.demos, task.domain.vocabulary, task.objects,
-                )  # fmt: skip
-                result.final_state = record.observed
-                return result
-            if record.observed != record.predicted:
-                side = self._changes(record.predicted, record.observed, task)
-                self.say(f"    Also changed, not predicted: {side}.")
-                result.messages.append(f"after {record.text}: not predicted: {side}")
-                # Go on from what is there, with a plan made for it.
-                task = _from(task, record.observed)
-                expected = record.observed
-                if steps:
-                    replanned = self._replan(task, result, max_replans)
-                    if replanned is None:
-                        result.final_state = record.observed
-                        return result
-                    steps = replanned
-            else:
-                expected = record.predicted
-        final = self.perceiver.percept().state
-        result.final_state = final
-        reached = task.goal_reached(final)
-        result.outcome = Outcome.SUCCESS if reached else Outcome.GOAL_NOT_REACHED
-        return result
+                between_steps(current.index)
+            current.step()
+        return current.result
 
-    def _replan(self, task: Task, result: Execution, max_replans: int) -> list[Step] | None:
-        """A validated plan from the task's (perceived) initial state, or `None` — with the
-        outcome set — when the replanning budget is spent or there is no plan."""
-        if result.replans >= max_replans:
-            result.outcome = Outcome.GOAL_NOT_REACHED
-            result.messages.append(f"gave up after {max_replans} replans")
-            return None
-        result.replans += 1
-        found = plan(task, self.planner)
-        if not found.solved or found.plan is None:
-            result.outcome = Outcome.NO_PLAN
-            result.explanation = explain(task)
-            return None
-        steps = list(found.plan.steps)
-        result.plans.append(list(steps))
-        self.say(
-            f"    New plan, validated: {' '.join(_text(s) for s in steps) or '(nothing to do)'}"
-        )
-        return steps
 
-    def _step(self, task: Task, step: Step, before: State, blocks: list[Observation]) -> StepRecord:
-        name, args = step
-        skill = self.skills.get(name)
-        if skill is None:
-            raise KeyError(f"no taught motion for action '{name}'")
-        block, zone = args[0], _target_zone(task, step)
-        self.say(f"    Executing {_text(step)} ...")
-        self.frame(f"before {_text(step)}")
-        seen = {o.name: o for o in blocks}
-        started, simulated = time.perf_counter(), self.robot.time
-        outcome = perform_move(
-            self.robot, skill, seen[block], self.scene.zone(zone), self.scene.table.height,
-            list(seen.values()),
-        ) if block in seen else None  # fmt: skip
-        observed = self.perceiver.percept().state
-        self.frame(f"after {_text(step)}")
-        predicted = task.ground_action(name, args).apply(before)
-        return StepRecord(
+class Run:
+    """One plan being executed; `step()` performs the next step (replanning first if the scene
+    changed) until `done`."""
+
+    def __init__(self, executor: Executor, task: Task, steps: list[Step]) -> None:
+        self.executor = executor
+        self.world = executor.world
+        self.task = task
+        self.steps = steps
+        self.expected = task.problem.init
+        self.index = 0
+        self.done = False
+        self.result = Execution(Outcome.SUCCESS, plans=[list(steps)])
+
+    @property
+    def remaining(self) -> list[Step]:
+        return list(self.steps)
+
+    def stop(self) -> Execution:
+        """End the run here (a person pressed Stop); the arm is already at rest between steps."""
+        if not self.done:
+            self._finish(Outcome.STOPPED, self.world.observe().state)
+            self.result.messages.append(f"stopped by the person before step {self.index + 1}")
+        return self.result
+
+    def step(self) -> StepRecord | None:
+        """Perform the next step; None when the run ended without performing one."""
+        if self.done:
+            return None
+        percept = self.world.observe()
+        seen, unknown = percept.state, percept.unknown
+        if _known(seen, unknown) != _known(self.expected, unknown):
+            changes = self._changes(self.expected, seen, unknown)
+            self.executor.say(f"    The scene changed: {changes}. Replanning from what I see.")
+            self.result.messages.append(f"scene changed before step {self.index + 1}: {changes}")
+            self.task = _from(self.task, seen)
+            self.expected = seen
+            if not self._replan():
+                return None
+        if not self.steps:
+            self._finish_at_goal(percept)
+            return None
+        step = self.steps[0]
+        ground = self.task.ground_action(*step)
+        if _blind(step, ground.pos | ground.neg, percept):
+            self._cannot_see(step, ground.pos | ground.neg, percept, before=True)
+            return None
+        self.steps.pop(0)
+        return self._perform(step, seen)
+
+    # -- one step -------------------------------------------------------------------------
+
+    def _perform(self, step: Step, before: State) -> StepRecord:
+        task, say = self.task, self.executor.say
+        ground = task.ground_action(*step)
+        say(f"    Executing {_text(step)} ...")
+        started, simulated = time.perf_counter(), self.world.time
+        performed = self.world.perform(step, task)
+        after = self.world.observe()
+        record = StepRecord(
             step=step,
-            predicted=predicted,
-            observed=observed,
+            before=before,
+            predicted=ground.apply(self.expected),
+            observed=after.state,
+            unknown=after.unknown,
             seconds=time.perf_counter() - started,
-            simulated=self.robot.time - simulated,
-            failure=_failure(Failure.PERCEPTION if outcome is None else outcome.failure),
-            note="" if outcome is None else outcome.detail,
+            simulated=self.world.time - simulated,
+            failure=performed.failure,
+            note=performed.detail,
         )
+        self.result.steps.append(record)
+        self.index += 1
+        if performed.failure is not None:
+            say(f"    The robot could not do it: {performed.detail or performed.failure.value}.")
+            self.result.failure = performed.failure
+            self._finish(Outcome.STEP_FAILED, after.state)
+            return record
+        effects = ground.add | ground.delete
+        if _blind(step, effects, after):
+            self._cannot_see(step, effects, after, before=False)
+            return record
+        if not ground.effects_hold(after.state):
+            self.result.diagnosis = diagnose(
+                task.domain.operator(step[0]), step[1], self.expected, record.predicted,
+                after.state, self.executor.evidence.get(step[0], ()), task.domain.vocabulary,
+                task.objects,
+            )  # fmt: skip
+            self._finish(Outcome.STEP_FAILED, after.state)
+            return record
+        predicted_known = _known(record.predicted, after.unknown)
+        if _known(after.state, after.unknown) != predicted_known:
+            side = self._changes(record.predicted, after.state, after.unknown)
+            say(f"    Also changed, not predicted: {side}.")
+            self.result.messages.append(f"after {record.text}: not predicted: {side}")
+            # Go on from what is there, with a plan made for it.
+            self.task = _from(task, after.state)
+            self.expected = after.state
+            if self.steps:
+                self._replan()
+        else:
+            self.expected = record.predicted
+        return record
 
-    def _changes(self, expected: State, seen: State, task: Task) -> str:
-        vocab = task.domain.vocabulary
-        objects = task.objects
+    def _replan(self) -> bool:
+        """A validated plan from the (perceived) initial state; False — with the outcome set —
+        when the replanning budget is spent or there is no plan."""
+        result = self.result
+        if result.replans >= self.executor.max_replans:
+            result.messages.append(f"gave up after {self.executor.max_replans} replans")
+            self._finish(Outcome.GOAL_NOT_REACHED, self.expected)
+            return False
+        result.replans += 1
+        found = plan(self.task, self.executor.planner)
+        if not found.solved or found.plan is None:
+            result.explanation = explain(self.task)
+            self._finish(Outcome.NO_PLAN, self.expected)
+            return False
+        self.steps = list(found.plan.steps)
+        result.plans.append(list(self.steps))
+        shown = " ".join(_text(s) for s in self.steps) or "(nothing to do)"
+        self.executor.say(f"    New plan, validated against the model: {shown}")
+        return True
+
+    # -- endings --------------------------------------------------------------------------
+
+    def _finish(self, outcome: Outcome, final: State) -> None:
+        self.result.outcome = outcome
+        self.result.final_state = final
+        self.done = True
+
+    def _finish_at_goal(self, percept: Percept) -> None:
+        goal_atoms = frozenset(lit.atom for lit in self.task.problem.goal)
+        if _blind(None, goal_atoms, percept):
+            self._cannot_see(None, goal_atoms, percept, before=False)
+            return
+        reached = self.task.goal_reached(percept.state)
+        self._finish(Outcome.SUCCESS if reached else Outcome.GOAL_NOT_REACHED, percept.state)
+
+    def _cannot_see(
+        self, step: Step | None, needed: frozenset[Atom], percept: Percept, before: bool
+    ) -> None:
+        vocab, objects = self.task.domain.vocabulary, self.task.objects
+        hidden = sorted(o for o in (step[1] if step else ()) if o in percept.unseen)
+        undecided = sorted(a for a in needed if a in percept.unknown)
+        side = "before" if before else "after"
+        when = "at the end" if step is None else f"{side} {_text(step)}"
+        if hidden:
+            what = f"I cannot see {', '.join(o.replace('_', ' ') for o in hidden)} {when}"
+        else:
+            facts = " or ".join(sentence(a, objects, vocab) for a in undecided[:3])
+            what = f"I cannot tell from the camera whether {facts} {when}"
+        message = f"{what}; I will not act on what I did not observe: clear the camera's view."
+        self.executor.say(f"    {message}")
+        self.result.messages.append(message)
+        self.result.unseen = tuple(sorted(percept.unseen))
+        self._finish(Outcome.CANNOT_SEE, percept.state)
+
+    def _changes(self, expected: State, seen: State, unknown: frozenset[Atom]) -> str:
+        vocab, objects = self.task.domain.vocabulary, self.task.objects
+        expected, seen = _known(expected, unknown), _known(seen, unknown)
         # Where blocks are says it all; emptiness and clearness follow from it.
         shown = ("at", "on", "held")
         gone = [a for a in sorted(expected - seen) if a.predicate in shown]
@@ -187,12 +249,19 @@ class Executor:
         if not gone and not new:
             gone, new = sorted(expected - seen), sorted(seen - expected)
         parts = [sentence(a, objects, vocab) for a in new]
-        parts += [f"no longer {sentence(a, objects, vocab)}" for a in gone]
+        parts += [no_longer(sentence(a, objects, vocab)) for a in gone]
         return "; ".join(parts)
 
 
-def _failure(failure: Failure | None) -> str | None:
-    return None if failure is None else failure.value
+def _known(s: State, unknown: frozenset[Atom]) -> State:
+    return s - unknown if unknown else s
+
+
+def _blind(step: Step | None, needed: frozenset[Atom], percept: Percept) -> bool:
+    """Whether the percept leaves a needed fact, or an object of the step, undecided."""
+    if any(a in percept.unknown for a in needed):
+        return True
+    return step is not None and any(o in percept.unseen for o in step[1])
 
 
 def _from(task: Task, init: State) -> Task:
@@ -201,15 +270,3 @@ def _from(task: Task, init: State) -> Task:
 
 def _text(step: Step) -> str:
     return f"({' '.join((step[0], *step[1]))})"
-
-
-def _target_zone(task: Task, step: Step) -> str:
-    """The zone an action puts its block on: its add effect `at(block, zone)`."""
-    ground = task.ground_action(*step)
-    for atom in sorted(ground.add):
-        if atom.predicate == "at":
-            return atom.args[1]
-    zones = [a for a in step[1] if task.objects.get(a) == "zone"]
-    if zones:
-        return zones[-1]
-    raise KeyError(f"{_text(step)} puts its block on no zone")

@@ -12,7 +12,16 @@ from dataclasses import dataclass
 from enum import Enum
 
 from demoplan.induction.demonstration import Demonstration
-from demoplan.world.model import EQUALITY, Atom, Literal, State, Vocabulary, is_variable
+from demoplan.world.model import EQUALITY, Atom, Literal, State, candidate_atoms
+
+__all__ = [
+    "AtomEvidence",
+    "Support",
+    "candidate_atoms",
+    "evidence",
+    "ground_holds",
+    "literal_holds",
+]
 
 
 class Support(Enum):
@@ -46,22 +55,6 @@ class AtomEvidence:
     @property
     def always_deleted(self) -> bool:
         return self.demos > 0 and self.held_after == 0 and self.deleted > 0
-
-
-def candidate_atoms(
-    vocabulary: Vocabulary, terms: Mapping[str, str], equality: bool = True
-) -> list[Atom]:
-    """Every atom over the terms (variables and constants → type), and `=` between variables
-    of compatible types."""
-    atoms = sorted(vocabulary.atoms_over(terms))
-    if equality:
-        variables = sorted(t for t in terms if is_variable(t))
-        for i, x in enumerate(variables):
-            for y in variables[i + 1 :]:
-                tx, ty = terms[x], terms[y]
-                if vocabulary.is_subtype(tx, ty) or vocabulary.is_subtype(ty, tx):
-                    atoms.append(Atom(EQUALITY, (x, y)))
-    return atoms
 
 
 def ground_holds(atom: Atom, binding: Mapping[str, str], s: State) -> bool:

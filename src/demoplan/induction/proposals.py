@@ -46,6 +46,8 @@ def proposals(
     effects = op.effects()
     result = []
     for atom, ev in table.items():
+        if len(set(atom.args)) < len(atom.args):
+            continue  # "the block is on the block": nothing a person would ask for
         for positive in (True, False) if negative else (True,):
             lit = Literal(atom, positive)
             used = "precondition" if lit in op.preconditions else ""

@@ -11,11 +11,23 @@ facts it could falsify (a zone being empty, a block being clear), are reported a
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from demoplan.scene.model import Scene
+from demoplan.scene.state import scene_objects
 from demoplan.world.model import Atom, State
+from demoplan.world.percept import Percept
+
+__all__ = [
+    "Observation",
+    "Percept",
+    "Placement",
+    "place",
+    "scene_objects",
+    "to_percept",
+    "to_state",
+]
 
 BLOCK_SIZE = 0.045
 
@@ -104,30 +116,6 @@ def resting_level(obs: Observation, tolerance: float = 0.3) -> int | None:
     return None
 
 
-@dataclass(frozen=True)
-class Percept:
-    """What one look at the cell tells: the atoms seen true, the atoms it cannot decide, and the
-    scene's blocks it did not see. Every other atom over the scene's objects was seen false."""
-
-    state: State
-    unknown: frozenset[Atom] = frozenset()
-    unseen: frozenset[str] = frozenset()
-
-    @property
-    def complete(self) -> bool:
-        return not self.unknown
-
-    def holds(self, atom: Atom) -> bool | None:
-        """True or False when observed, None when unknown."""
-        if atom in self.unknown:
-            return None
-        return atom in self.state
-
-    def known(self, atoms: Iterable[Atom]) -> frozenset[Atom]:
-        """Those of `atoms` whose truth was observed."""
-        return frozenset(a for a in atoms if a not in self.unknown)
-
-
 def to_percept(observations: Sequence[Observation], scene: Scene) -> Percept:
     """The percept of the blocks seen; blocks of the scene that were not seen are unknown."""
     seen = {o.name for o in observations}
@@ -170,8 +158,3 @@ def to_state(observations: Sequence[Observation], scene: Scene) -> State:
             occupied.add(zone.name)
     atoms |= {Atom("empty", (z.name,)) for z in scene.zones if z.name not in occupied}
     return frozenset(atoms)
-
-
-def scene_objects(scene: Scene) -> dict[str, str]:
-    """The symbolic objects of a scene: its blocks and zones, with their types."""
-    return {**{b.name: "block" for b in scene.blocks}, **{z.name: "zone" for z in scene.zones}}

@@ -9,15 +9,15 @@ from typing import Protocol
 
 import numpy as np
 
-from demoplan.errors import DemoplanError
+from demoplan.errors import RobotError
 from demoplan.scene.model import Scene
 
 
-class UnreachableTarget(DemoplanError):
+class UnreachableTarget(RobotError):
     """An end-effector target outside the workspace, or one the arm cannot attain."""
 
 
-class MotionFailed(DemoplanError):
+class MotionFailed(RobotError):
     """The arm stopped short of its target (a collision or a joint at its torque limit)."""
 
 

@@ -52,7 +52,7 @@ def learn_move_skill(recording: Recording, table: float, source: str = "") -> Mo
     block_top = np.array([block.x, block.y, table + block.top])
     grasp = cup[parts.grasp]
     release = cup[parts.release]
-    zone = next(z for z in recording.zones if z.name == parts.target)
+    zone = next(z for z in recording.zones if z.name == parts.target_zone)
     surface = table + max(
         (
             o.top

@@ -9,6 +9,7 @@ nothing is dropped from the air.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 
@@ -47,8 +48,10 @@ def perform_move(
     zone: Zone,
     table: float,
     blocks: list[Observation],
+    carrying: Callable[[], None] | None = None,
 ) -> MoveOutcome:
-    """Move `block` onto `zone`; `blocks` is what is seen now (for the surface of the zone)."""
+    """Move `block` onto `zone`; `blocks` is what is seen now (for the surface of the zone).
+    `carrying` is called once the block is lifted (a moment worth a picture)."""
     top = np.array([block.x, block.y, table + block.top])
     grasp = top + skill.grasp_offset
     on_zone = [o for o in blocks if zone.contains(o.x, o.y) and o.name != block.name]
@@ -65,6 +68,8 @@ def perform_move(
             return MoveOutcome(Failure.GRASP, f"the cup did not catch {block.name}")
         robot.advance(0.1)
         robot.move_ee(np.array([*grasp[:2], carry]), skill.descent_speed)
+        if carrying is not None:
+            carrying()
         robot.move_ee(np.array([*release[:2], carry]), skill.carry_speed)
         early = robot.move_ee(release, skill.descent_speed, stop_on_contact=True)
         robot.advance(0.1)

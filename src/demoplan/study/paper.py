@@ -1,429 +1,332 @@
-"""The paper's four scenarios: the teaching protocol, on any `World`.
+"""The paper's four scenarios, as a scripted person using the workbench.
 
-The loop of the paper — demonstrate, inspect the model, face a new context, fix the model,
-plan, execute — is the same whether the world is the simulated work cell (`study.workcell`:
-demonstrations recorded from motion, states read from the camera, steps executed by the arm) or
-the symbolic `RecordedWorld`, whose scenes and step outcomes are the protocol's recorded data
-(the scenes of the paper's figure 4). Everything else — the learned operator, planning,
-explanations, the diagnosis of the failed step and the fixes — is computed.
+Every step of the protocol — arranging the cell, demonstrating, reading the model, asking for a
+goal, "why no plan?", accepting a suggested fix, executing with monitoring — is a call of the
+`Workbench` that the command line and the studio use too, so the three cannot drift apart. The
+world is the simulated work cell (`demoplan study`) or the symbolic world, whose outcomes come
+from a model of the cell's dynamics (`demoplan scenarios`).
+
+Blocks of the scene other than the red and the blue one stay where the scene file puts them, as
+distractors the plans must respect.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from typing import Protocol
+from dataclasses import dataclass, field, replace
+from enum import Enum
+from typing import Any
 
-from demoplan.diagnosis import Diagnosis, diagnose, explain
-from demoplan.errors import LearningError
-from demoplan.execution.result import Execution, Outcome, StepRecord
-from demoplan.induction import (
-    AddEffect,
-    AddPrecondition,
-    Demonstration,
-    Edit,
-    EditHistory,
-    Lift,
-    Policy,
-    learn_operator,
-    proposals,
-)
+from demoplan.errors import DemoplanError, LearningError
+from demoplan.execution.result import Outcome
+from demoplan.induction import AddEffect, AddPrecondition, Policy
+from demoplan.induction.action import Generalise
 from demoplan.induction.evidence import Support
-from demoplan.pddl.writer import operator_to_pddl
-from demoplan.planning import Plan, Planner, PlanResult, plan
-from demoplan.world import Atom, Domain, Operator, Problem, State, Task, Vocabulary
-from demoplan.world.cell import cell_vocabulary
-from demoplan.world.language import literal_sentence, operator_sentences, sentence
-from demoplan.world.model import pos
+from demoplan.scene.model import Block, Scene
+from demoplan.workbench import Event, EventKind, Fix, Workbench
 
 RED, BLUE = "red_block", "blue_block"
-ROLES = (("obj", RED), ("from", "D"), ("to", "A"))
+ACTION = "moveObject"
+ZONES_NEEDED = ("A", "D", "M")
 
 
-def scene(
-    blocks: dict[str, str], zones: Sequence[str], stacked: dict[str, str] | None = None
-) -> State:
-    """A perceived state: `blocks` maps block → zone it sits on, `stacked` block → block below.
-    Colours come from the block names; empty zones and clear blocks are derived."""
-    stacked = stacked or {}
-    atoms = {Atom("at", (b, z)) for b, z in blocks.items()}
-    atoms |= {Atom("on", (b, below)) for b, below in stacked.items()}
-    atoms |= {Atom(b.split("_")[0], (b,)) for b in [*blocks, *stacked]}
-    atoms |= {Atom("empty", (z,)) for z in zones if z not in blocks.values()}
-    atoms |= {Atom("clear", (b,)) for b in [*blocks, *stacked] if b not in stacked.values()}
-    return frozenset(atoms)
+class ScenarioOutcome(Enum):
+    TAUGHT = "taught"
+    REACHED = "goal reached (as perceived)"
+    REFUSED = "refused: the model already requires a free arrival zone"
+    FIXED = "fixed: the model now refuses to stack onto an occupied zone"
+    UNEXPECTED_PLAN = "unexpected: a plan where the paper has none"
+    NO_FIX = "failed, and nothing to suggest"
+    STILL_UNSAFE = "still plans onto an occupied zone"
+    NOT_REACHED = "goal not reached"
 
 
-def objects_of(s: State, zones: Sequence[str]) -> dict[str, str]:
-    """The blocks and zones a state speaks of, and the zones asked for."""
-    blocks = {a.args[0] for a in s if a.predicate in ("at", "on", "held")}
-    seen = {a.args[1] for a in s if a.predicate == "at"} | {
-        a.args[0] for a in s if a.predicate == "empty"
-    }
-    return {**{b: "block" for b in sorted(blocks)}, **{z: "zone" for z in sorted({*zones, *seen})}}
-
-
-class World(Protocol):
-    """Where the protocol happens."""
-
-    def arrange(self, blocks: dict[str, str], zones: Sequence[str]) -> State:
-        """Put the blocks on their zones; the state as perceived."""
-
-    def demonstrate(
-        self, block: str, target: str, blocks: dict[str, str], zones: Sequence[str]
-    ) -> Demonstration:
-        """A person shows moving `block` onto `target`, from the arrangement `blocks`."""
-
-    def execute(
-        self, task: Task, found: Plan, demos: Sequence[Demonstration], record: ScenarioRecord
-    ) -> Execution:
-        """Execute a validated plan, watching each step."""
+#: What each scenario must end in for the study to have told the paper's story.
+EXPECTED = {
+    Policy.CHANGED: (
+        ScenarioOutcome.TAUGHT,
+        ScenarioOutcome.REACHED,
+        ScenarioOutcome.FIXED,
+        ScenarioOutcome.REACHED,
+    ),
+    Policy.CONSERVATIVE: (
+        ScenarioOutcome.TAUGHT,
+        ScenarioOutcome.REACHED,
+        ScenarioOutcome.REFUSED,
+        ScenarioOutcome.REACHED,
+    ),
+}
 
 
 @dataclass
 class ScenarioRecord:
     number: int
     title: str
-    operator_pddl: list[str] = field(default_factory=list)
-    plans: list[list[str]] = field(default_factory=list)
-    explanations: list[list[str]] = field(default_factory=list)
-    diagnosis: list[str] = field(default_factory=list)
-    applied: list[str] = field(default_factory=list)
-    outcome: str = ""
-    final_state: list[str] = field(default_factory=list)
-    executed: list[str] = field(default_factory=list)
-    #: (label, path) of images of the scene, when the world takes them.
-    frames: list[tuple[str, str]] = field(default_factory=list)
+    outcome: ScenarioOutcome | None = None
+    #: The workbench's events while the scenario ran, in order.
+    events: list[Event] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
-    notes: list[str] = field(default_factory=list)
+    detail: str = ""
 
-    def to_json(self) -> dict[str, object]:
-        return dict(self.__dict__)
+    def of(self, kind: EventKind) -> list[Event]:
+        return [e for e in self.events if e.kind is kind]
+
+    @property
+    def operator_stages(self) -> list[str]:
+        """The model's PDDL each time it was learned or changed, in order."""
+        kinds = (EventKind.ACTION_LEARNED, EventKind.ACTION_CHANGED)
+        return [
+            str(e.data.get("pddl") or e.data.get("after")) for e in self.events if e.kind in kinds
+        ]
+
+    @property
+    def plans(self) -> list[list[str]]:
+        found: list[list[str]] = []
+        for event in self.events:
+            if event.kind is EventKind.PLANNED:
+                found.append(list(event.data["steps"]))
+            elif event.kind is EventKind.RUN_FINISHED:
+                found += [list(p) for p in event.data["plans"][1:]]  # the replans
+        return found
+
+    @property
+    def executed(self) -> list[str]:
+        return [str(e.data["step"]) for e in self.of(EventKind.STEP_DONE)]
+
+    @property
+    def final_state(self) -> list[str]:
+        """What the robot saw when the scenario's last run ended (or at its last look)."""
+        finished = self.of(EventKind.RUN_FINISHED)
+        if finished:
+            return list(finished[-1].data["final_sentences"])
+        perceived = self.of(EventKind.PERCEIVED)
+        return list(perceived[-1].data["sentences"]) if perceived else []
+
+    def to_json(self) -> dict[str, Any]:
+        finished = self.of(EventKind.RUN_FINISHED)
+        return {
+            "number": self.number,
+            "name": self.title,
+            "outcome": self.outcome.value if self.outcome else "",
+            "operator_pddl": self.operator_stages[-1] if self.operator_stages else "",
+            "operator_pddl_stages": self.operator_stages,
+            "plan": self.plans[-1] if self.plans else [],
+            "plans": self.plans,
+            "executed_steps": self.executed,
+            "perceived_final_state": self.final_state,
+            "explanations": [
+                list(e.data["lines"]) for e in self.of(EventKind.NO_PLAN) if "lines" in e.data
+            ],
+            "diagnosis": [line for e in finished for line in e.data.get("diagnosis", [])],
+            "fixes": [str(e.data["change"]) for e in self.of(EventKind.ACTION_CHANGED)],
+            "notes": [m for e in finished for m in e.data.get("messages", [])],
+            "timings": self.timings,
+        }
+
+
+def check_scene(scene: Scene) -> None:
+    """The protocol needs zones A, D and M, and the red and the blue block free to be placed."""
+    names = {z.name for z in scene.zones}
+    missing = [z for z in ZONES_NEEDED if z not in names]
+    if missing:
+        raise DemoplanError(
+            f"the study needs zones named {', '.join(ZONES_NEEDED)}; this scene lacks "
+            f"{', '.join(missing)} (its zones: {', '.join(sorted(names))})"
+        )
+    for block in scene.blocks:
+        if block.name in (RED, BLUE):
+            continue
+        if block.zone in ZONES_NEEDED:
+            raise DemoplanError(
+                f"{block.name} stands on zone {block.zone}, which the study needs free: put it "
+                "on another zone (it stays there as a distractor)"
+            )
+        if block.on in (RED, BLUE):
+            raise DemoplanError(
+                f"{block.name} stands on {block.on}, which the study moves: put it elsewhere"
+            )
 
 
 class PaperStudy:
-    """Runs the four scenarios with one planner; `say` receives the narrative line by line."""
+    """The four scenarios with one workbench; `interference` has a person move a block back
+    during the swap, so the robot must notice and replan."""
 
     def __init__(
         self,
-        planner: Planner,
+        bench: Workbench,
+        scene: Scene,
         policy: Policy = Policy.CHANGED,
-        say: Callable[[str], None] = print,
-        world: World | None = None,
-        vocabulary: Vocabulary | None = None,
+        interference: bool = True,
     ) -> None:
-        self.planner = planner
+        check_scene(scene)
+        self.bench = bench
+        self.scene = scene
         self.policy = policy
-        self.say = say
-        self.vocabulary = vocabulary or cell_vocabulary()
-        self.world: World = world or RecordedWorld(say)
-        self.demos: list[Demonstration] = []
-        self.history: EditHistory | None = None
-        self.constants: dict[str, str] = {}
+        self.interference = interference
         self.records: list[ScenarioRecord] = []
-        self._last_diagnosis: Diagnosis | None = None
-
-    # -- the protocol ---------------------------------------------------------------------
+        self._unsubscribe: Callable[[], None] | None = None
 
     def run(self) -> list[ScenarioRecord]:
-        """The four scenarios, from a model nobody has taught yet."""
-        self.demos, self.records, self.history, self.constants = [], [], None, {}
-        self._last_diagnosis = None
-        self.scenario_1()
-        self.scenario_2()
-        self.scenario_3()
-        self.scenario_4()
+        self.records = []
+        for scenario in (self.scenario_1, self.scenario_2, self.scenario_3, self.scenario_4):
+            scenario()
+        self._end()
         return self.records
 
-    def scenario_1(self) -> ScenarioRecord:
+    @property
+    def expected(self) -> tuple[ScenarioOutcome, ...]:
+        return EXPECTED[self.policy]
+
+    @property
+    def as_expected(self) -> bool:
+        return tuple(r.outcome for r in self.records) == self.expected
+
+    # -- the scenarios ----------------------------------------------------------------------
+
+    def scenario_1(self) -> None:
         record = self._begin(1, "Teach moveObject: the red block from zone D to zone A")
-        demo = self.demonstrate(RED, "D", "A", blocks={RED: "D"}, zones=("A", "D"))
-        self.say(f"  Demonstration {demo.label()} observed.")
-        self._learn(lift=())
-        self._show_model(record)
-        record.outcome = "taught"
-        return record
+        self._arrange({RED: "D"})
+        self._demonstrate(RED, "D", "A", seed=0)
+        record.outcome = ScenarioOutcome.TAUGHT
 
-    def scenario_2(self) -> ScenarioRecord:
+    def scenario_2(self) -> None:
         record = self._begin(2, "A blue block on zone D: can moveObject move it to zone A?")
-        task = self._task("s2", {BLUE: "D"}, ("A", "D"), goal=[("at", BLUE, "A")])
-        if self._plan(task, record).solved:
-            record.outcome = "unexpected plan"
-            return record
-        explanation = explain(task, roles={RED: "obj"})
-        self._explain(explanation.lines(), record)
-        lift = next((e for e in explanation.suggestions() if isinstance(e, Lift)), None)
-        if lift is not None:
-            self._apply([lift], record)
-        task = self._task("s2", {BLUE: "D"}, ("A", "D"), goal=[("at", BLUE, "A")])
-        result = self._plan(task, record)
+        bench = self.bench
+        self._arrange({BLUE: "D"})
+        bench.set_goal("the blue block is on zone A")
+        if bench.plan().solved:
+            record.outcome = ScenarioOutcome.UNEXPECTED_PLAN
+            return
+        bench.why_no_plan()
+        generalise = [f for f in bench.fixes if isinstance(f.change, Generalise)]
+        result = bench.accept(generalise[0]) if generalise else bench.plan()
         if not result.solved and self.policy is Policy.CONSERVATIVE:
-            self._explain(explain(task).lines(), record)
-            self.say("  The safe model needs evidence that colour does not matter: demonstrate it.")
-            demo = self.demonstrate(BLUE, "D", "A", blocks={BLUE: "D"}, zones=("A", "D"))
-            self.say(f"  Demonstration {demo.label()} observed.")
-            self._learn(lift=("obj",))
-            record.applied.append("relearned from both demonstrations")
-            self._show_model(record)
-            task = self._task("s2", {BLUE: "D"}, ("A", "D"), goal=[("at", BLUE, "A")])
-            result = self._plan(task, record)
-        record.outcome = self._execute(task, result, record)
-        return record
+            bench.why_no_plan()
+            bench.say("The safe model needs evidence that the colour does not matter: show it.")
+            self._demonstrate(BLUE, "D", "A", seed=1)
+            self._arrange({BLUE: "D"})
+            result = bench.plan()
+        record.outcome = self._execute() if result.solved else ScenarioOutcome.NOT_REACHED
 
-    def scenario_3(self) -> ScenarioRecord:
+    def scenario_3(self) -> None:
         record = self._begin(3, "Blue on A, red on D: move the red block to zone A")
-        blocks = {BLUE: "A", RED: "D"}
-        task = self._task("s3", blocks, ("A", "D"), goal=[("at", RED, "A")])
-        result = self._plan(task, record)
-        if not result.solved:
-            self._explain(explain(task).lines(), record)
-            record.outcome = "refused: the model already requires a free arrival zone"
-            return record
-        outcome = self._execute(task, result, record)
-        if outcome == "success":
+        bench = self.bench
+        self._arrange({BLUE: "A", RED: "D"})
+        bench.set_goal("the red block is on zone A")
+        if not bench.plan().solved:
+            bench.why_no_plan()
+            record.outcome = ScenarioOutcome.REFUSED
+            return
+        outcome = self._execute()
+        if outcome is ScenarioOutcome.REACHED:
             record.outcome = outcome
-            return record
-        self._offer_vocabulary()
-        fixes = self._fixes(record)
+            return
+        self._offer_conditions()
+        fixes = self._paper_fixes(bench.fixes)
         if not fixes:
-            record.outcome = f"failed ({outcome}); no change to suggest"
-            return record
-        self._apply(fixes, record)
-        task = self._task("s3", blocks, ("A", "D"), goal=[("at", RED, "A")])
-        again = self._plan(task, record)
-        if again.solved:
-            record.outcome = "still plans onto an occupied zone"
-            return record
-        self._explain(explain(task).lines(), record)
-        record.outcome = "fixed: the model now refuses to stack onto an occupied zone"
-        return record
+            record.outcome = ScenarioOutcome.NO_FIX
+            return
+        self._arrange({BLUE: "A", RED: "D"})
+        if bench.accept(*fixes).solved:
+            record.outcome = ScenarioOutcome.STILL_UNSAFE
+            return
+        bench.why_no_plan()
+        record.outcome = ScenarioOutcome.FIXED
 
-    def scenario_4(self) -> ScenarioRecord:
+    def scenario_4(self) -> None:
         record = self._begin(4, "Blue on A, red on D, a free zone M: swap the two blocks")
-        zones = ("A", "D", "M")
-        if self.policy is Policy.CHANGED:
-            self._apply([Lift("D", "from", "zone"), Lift("A", "to", "zone")], record)
-        else:
-            self._learn(lift=None)
-            record.applied.append("relearned with the zones generalised")
-            self._show_model(record)
-        task = self._task(
-            "s4", {BLUE: "A", RED: "D"}, zones, goal=[("at", RED, "A"), ("at", BLUE, "D")]
-        )
-        result = self._plan(task, record)
-        record.outcome = self._execute(task, result, record)
-        return record
+        bench = self.bench
+        for role in ("from", "to"):
+            bench.generalise(ACTION, role)
+        if bench.library is not None:
+            bench.save(ACTION)
+        self._arrange({BLUE: "A", RED: "D"})
+        bench.set_goal("the red block is on zone A and the blue block is on zone D")
+        record.outcome = self._execute() if bench.plan().solved else ScenarioOutcome.NOT_REACHED
 
-    # -- steps ----------------------------------------------------------------------------
+    # -- the scripted person ------------------------------------------------------------------
 
-    def demonstrate(
-        self, block: str, source: str, target: str, blocks: dict[str, str], zones: Sequence[str]
-    ) -> Demonstration:
-        demo = self.world.demonstrate(block, target, blocks, zones)
+    def _demonstrate(self, block: str, source: str, target: str, seed: int) -> None:
+        bench = self.bench
+        view = bench.demonstrate(ACTION, block, target, seed=seed, policy=self.policy)
+        demo = bench.action(ACTION).action.demonstrations[-1]
         if demo.role_map != {"obj": block, "from": source, "to": target}:
             raise LearningError(
                 f"the demonstration was read as {demo.label()}, not as moving {block} from "
                 f"{source} to {target}"
             )
-        self.demos.append(demo)
-        return demo
+        if bench.library is not None:
+            bench.save(view.name)
 
-    @property
-    def operator(self) -> Operator:
-        assert self.history is not None, "teach an action first"
-        return self.history.current
-
-    def _learn(self, lift: tuple[str, ...] | None) -> None:
-        learned = learn_operator(self.demos, self.vocabulary, policy=self.policy, lift=lift)
-        self.history = EditHistory(learned.operator)
-        self.constants = dict(learned.constants)
-
-    def _apply(self, edits: Sequence[Edit], record: ScenarioRecord) -> None:
-        assert self.history is not None
-        for edit in edits:
-            self.history = self.history.apply(edit)
-            record.applied.append(edit.describe())
-            self.say(f"  Fix applied: {edit.describe()}")
-        self.constants = {c: t for c, t in self.constants.items() if c in self.operator.constants()}
-        self._show_model(record)
-
-    def _task(
-        self, name: str, blocks: dict[str, str], zones: Sequence[str], goal: list[tuple[str, ...]]
-    ) -> Task:
-        init = self.world.arrange(blocks, zones)
-        objects = {o: t for o, t in objects_of(init, zones).items() if o not in self.constants}
-        domain = Domain("workcell", self.vocabulary, (self.operator,), self.constants)
-        problem = Problem(name, "workcell", objects, init, tuple(pos(*g) for g in goal))
-        task = Task(domain, problem)
-        goal_text = " and ".join(
-            literal_sentence(g, task.objects, self.vocabulary) for g in problem.goal
-        )
-        self.say(f"  Scene: {self._describe(init, task)}. Goal: {goal_text}.")
-        return task
-
-    def _plan(self, task: Task, record: ScenarioRecord) -> PlanResult:
-        result = plan(task, self.planner)
-        if result.solved:
-            assert result.plan is not None
-            steps = result.plan.ipc().splitlines()
-            record.plans.append(steps)
-            self.say(f"  Plan ({len(steps)} step(s), validated): {' '.join(steps)}")
-        else:
-            self.say(f"  No plan ({result.outcome.value}).")
-        return result
-
-    def _explain(self, lines: list[str], record: ScenarioRecord) -> None:
-        record.explanations.append(lines)
-        for line in lines:
-            self.say(f"  Why: {line}")
-
-    def _execute(self, task: Task, result: PlanResult, record: ScenarioRecord) -> str:
-        if not result.solved:
-            return "no plan"
-        assert result.plan is not None
-        execution = self.world.execute(task, result.plan, self.demos, record)
-        record.executed = [s.text for s in execution.steps]
-        record.plans += [Plan(tuple(p)).ipc().splitlines() for p in execution.plans[1:]]
-        record.notes += execution.messages
-        record.final_state = self._sentences(execution.final_state, task)
-        if execution.diagnosis is not None:
-            record.diagnosis = execution.diagnosis.lines()
-            for line in execution.diagnosis.lines():
-                self.say(f"  {line}")
-            self._last_diagnosis = execution.diagnosis
-        if execution.outcome is Outcome.STEP_FAILED:
-            return "step failed"
-        reached = execution.outcome is Outcome.SUCCESS
-        self.say(
-            f"  Executed; the goal is {'reached' if reached else 'NOT reached'} (as perceived)."
-        )
-        return "success" if reached else execution.outcome.value
-
-    def _offer_vocabulary(self) -> None:
-        """The pre-defined conditions the paper's users asked for: every literal over the
-        operator's terms that held in all demonstrations and the model does not use yet."""
-        offered = [
-            p
-            for p in proposals(self.operator, self.demos, self.vocabulary, self.constants)
-            if p.support is Support.ALL and not p.used_as
+    def _arrange(self, blocks: dict[str, str]) -> None:
+        """The protocol's red and blue blocks where it needs them, the scene's others where
+        the scene file has them."""
+        size = self.scene.blocks[0].size if self.scene.blocks else Block("red").size
+        kept = [b for b in self.scene.blocks if b.name not in (RED, BLUE)]
+        placed = [
+            Block(name.removesuffix("_block"), zone=zone, size=size)
+            for name, zone in blocks.items()
         ]
-        self.say("  Conditions that held in every demonstration and the model does not use:")
-        for p in offered:
-            self.say(f"    - {p.sentence}")
+        self.bench.load_scene(replace(self.scene, blocks=(*kept, *placed)))
 
-    def _fixes(self, record: ScenarioRecord) -> list[Edit]:
-        """The fix the paper's users converged on: the top missing precondition, and the
-        effects every demonstration showed that the model lacks."""
-        diagnosis = self._last_diagnosis
-        if diagnosis is None:
-            return []
-        edits: list[Edit] = []
-        top = next(
-            (s.edit for s in diagnosis.suggestions if isinstance(s.edit, AddPrecondition)), None
+    def _execute(self) -> ScenarioOutcome:
+        person = self._person() if self.interference and len(self.bench.goal) > 1 else None
+        started, simulated = time.perf_counter(), self.bench.world.time
+        execution = self.bench.execute(between_steps=person)
+        record = self.records[-1]
+        record.timings["execution wall s"] = round(time.perf_counter() - started, 2)
+        record.timings["execution simulated s"] = round(self.bench.world.time - simulated, 2)
+        if execution.outcome is Outcome.SUCCESS:
+            return ScenarioOutcome.REACHED
+        record.detail = execution.outcome.value
+        return ScenarioOutcome.NOT_REACHED
+
+    def _person(self) -> Callable[[int], None]:
+        """After the robot's first move of the swap, a person puts that block back."""
+        bench = self.bench
+        start = {a.args[0]: a.args[1] for a in bench.perceive().state if a.predicate == "at"}
+
+        def between_steps(index: int) -> None:
+            if index != 1:
+                return
+            now = bench.perceive().state
+            for block, zone in sorted(start.items()):
+                if ("at", block, zone) not in {(a.predicate, *a.args) for a in now}:
+                    bench.place_by_hand(block, zone)
+                    return
+
+        return between_steps
+
+    def _offer_conditions(self) -> None:
+        """The pre-defined conditions the paper's users asked for: every condition that held
+        in all the action's demonstrations (and successful steps) the model does not use."""
+        view = self.bench.view(ACTION)
+        offered = [p.sentence for p in view.proposals if p.support is Support.ALL and not p.used_as]
+        self.bench.say(
+            "Conditions that held every time and the model does not use: "
+            + "; ".join(f"'{s}'" for s in offered)
         )
-        if top is not None:
-            edits.append(top)
-        edits += [s.edit for s in diagnosis.suggestions if isinstance(s.edit, AddEffect)]
-        return edits
 
-    # -- narrative --------------------------------------------------------------------------
+    @staticmethod
+    def _paper_fixes(fixes: Sequence[Fix]) -> list[Fix]:
+        """The fix the paper's users converged on: the most likely missing condition, and the
+        effects every demonstration showed that the model lacks."""
+        chosen = [next((f for f in fixes if isinstance(f.change, AddPrecondition)), None)]
+        chosen += [f for f in fixes if isinstance(f.change, AddEffect)]
+        return [f for f in chosen if f is not None]
+
+    # -- records ------------------------------------------------------------------------------
 
     def _begin(self, number: int, title: str) -> ScenarioRecord:
+        self._end()
         record = ScenarioRecord(number, title)
         self.records.append(record)
-        self.say("")
-        self.say(f"Scenario {number}: {title}")
+        self._unsubscribe = self.bench.events.subscribe(record.events.append)
+        self.bench.emit(EventKind.SECTION, f"Scenario {number}: {title}", number=number)
         return record
 
-    def _show_model(self, record: ScenarioRecord) -> None:
-        op = self.operator
-        pre, eff = operator_sentences(op, self.vocabulary, self.constants)
-        self.say(f"  Model {op.name}:")
-        self.say(f"    preconditions: {_join(pre)}")
-        self.say(f"    effects:       {_join(eff)}")
-        text = operator_to_pddl(op)
-        record.operator_pddl.append(text)
-        for line in text.rstrip().splitlines():
-            self.say(f"    | {line}")
-
-    def _describe(self, s: State, task: Task) -> str:
-        placed = [a for a in sorted(s) if a.predicate in ("at", "on")]
-        return "; ".join(sentence(a, task.objects, self.vocabulary) for a in placed)
-
-    def _sentences(self, s: State, task: Task) -> list[str]:
-        return [sentence(a, task.objects, self.vocabulary) for a in sorted(s)]
-
-
-def _join(items: list[str]) -> str:
-    return "; ".join(f"'{i}'" for i in items) or "none"
-
-
-class RecordedWorld:
-    """The protocol's recorded data instead of a work cell: scenes as a robot would perceive
-    them, and each step's outcome as the paper's figure 4 shows it — a block put on an occupied
-    zone lands on the block already there; otherwise the move happens as demonstrated."""
-
-    def __init__(self, say: Callable[[str], None] = print) -> None:
-        self.say = say
-
-    def arrange(self, blocks: dict[str, str], zones: Sequence[str]) -> State:
-        return scene(blocks, zones)
-
-    def demonstrate(
-        self, block: str, target: str, blocks: dict[str, str], zones: Sequence[str]
-    ) -> Demonstration:
-        before = scene(blocks, zones)
-        after = scene({**blocks, block: target}, zones)
-        return Demonstration(
-            "moveObject",
-            (("obj", block), ("from", blocks[block]), ("to", target)),
-            objects_of(before, zones),
-            before,
-            after,
-            manipulated="obj",
-            source="recorded demonstration",
-        )
-
-    def execute(
-        self, task: Task, found: Plan, demos: Sequence[Demonstration], record: ScenarioRecord
-    ) -> Execution:
-        execution = Execution(Outcome.SUCCESS, plans=[list(found.steps)])
-        state = task.problem.init
-        for step in found.steps:
-            ground = task.ground_action(*step)
-            predicted = ground.apply(state)
-            observed = self._outcome(task, step, state)
-            execution.steps.append(StepRecord(step, predicted, observed))
-            if observed != predicted:
-                diagnosis = diagnose(
-                    task.domain.operator(step[0]), step[1], state, predicted, observed, demos,
-                    task.domain.vocabulary, task.objects,
-                )  # fmt: skip
-                if diagnosis.failed:
-                    execution.outcome = Outcome.STEP_FAILED
-                    execution.diagnosis = diagnosis
-                    execution.final_state = observed
-                    return execution
-                for line in diagnosis.lines():
-                    self.say(f"  {line}")
-            state = observed
-        execution.final_state = state
-        if not task.goal_reached(state):
-            execution.outcome = Outcome.GOAL_NOT_REACHED
-        return execution
-
-    def _outcome(self, task: Task, step: tuple[str, tuple[str, ...]], before: State) -> State:
-        ground = task.ground_action(step[0], step[1])
-        moved = [a.args[0] for a in ground.add if a.predicate == "at"]
-        target = [a.args[1] for a in ground.add if a.predicate == "at"]
-        if not moved:
-            return ground.apply(before)
-        block, zone = moved[0], target[0]
-        blocks = {a.args[0]: a.args[1] for a in before if a.predicate == "at"}
-        stacked = {a.args[0]: a.args[1] for a in before if a.predicate == "on"}
-        zones = sorted({o for o, t in task.objects.items() if t == "zone"})
-        occupant = next((b for b, z in blocks.items() if z == zone and b != block), None)
-        blocks.pop(block, None)
-        if occupant is None:
-            return scene({**blocks, block: zone}, zones, stacked)
-        return scene(blocks, zones, {**stacked, block: occupant})
+    def _end(self) -> None:
+        if self._unsubscribe is not None:
+            self._unsubscribe()
+            self._unsubscribe = None

@@ -1,160 +1,45 @@
-"""The paper's protocol in the simulated work cell: `demoplan study`.
+"""The paper's protocol in the simulated work cell: `demoplan study`, and its report folder.
 
-The world of the protocol is the MuJoCo cell: a scripted person teleoperates the demonstration,
-the motion is recorded and segmented, the taught motion becomes the skill that executes plans,
-states come from the camera, and during the swap a scripted person moves a block back so the
-robot has to notice and replan.
+The world is the MuJoCo cell: a scripted person teleoperates the demonstrations, the motion is
+recorded and segmented, the taught motion performs the plans, states come from the camera, and
+during the swap a scripted person moves a block back so the robot has to notice and replan.
+
+The report is written, in the order things happened, into a staging folder next to the target
+and switched in at the end: the old report is renamed aside first, then the new one in, then the
+old one deleted — a crash at any moment leaves a complete report (the old one, aside, is put
+back by the next run).
 """
 
 from __future__ import annotations
 
 import json
+import os
+import re
 import shutil
 import tempfile
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
-from demoplan.demonstration import demonstrate_move, segment
-from demoplan.errors import DemoplanError, InputError
-from demoplan.execution.executor import Executor
-from demoplan.execution.result import Execution
-from demoplan.induction import Demonstration, Policy
-from demoplan.planning import Plan, Planner
+from demoplan.errors import InputError
+from demoplan.execution.cell import CellWorld
+from demoplan.induction import Policy
+from demoplan.library import ActionLibrary
+from demoplan.planning import Planner
 from demoplan.robots.render import write_png
-from demoplan.robots.sim import SimulatedCell
-from demoplan.scene.model import Block, Scene
-from demoplan.skills import MoveSkill, learn_move_skill
-from demoplan.study.paper import PaperStudy, ScenarioRecord
-from demoplan.world.model import State
-from demoplan.world.task import Task
-
-ZONES_NEEDED = ("A", "D", "M")
+from demoplan.scene.model import Scene
+from demoplan.study.paper import PaperStudy, ScenarioRecord, check_scene
+from demoplan.workbench import Event, EventKind, Workbench
+from demoplan.world.cell import cell_vocabulary
 
 
-class CellWorld:
-    def __init__(
-        self,
-        cell: SimulatedCell,
-        planner: Planner,
-        frames: Path,
-        say: Callable[[str], None] = print,
-        interference: bool = True,
-    ) -> None:
-        self.cell = cell
-        self.scene = cell.scene
-        self.planner = planner
-        self.frames = frames
-        self.say = say
-        self.interference = interference
-        self.perceiver = cell.camera_perceiver()
-        self.skills: dict[str, MoveSkill] = {}
-        self._record: ScenarioRecord | None = None
-        self._shots = 0
-
-    def begin(self, record: ScenarioRecord) -> None:
-        self._record = record
-
-    def arrange(self, blocks: dict[str, str], zones: Sequence[str]) -> State:
-        size = self.scene.blocks[0].size if self.scene.blocks else Block("red").size
-        placed = [
-            Block(name.removesuffix("_block"), zone=zone, size=size)
-            for name, zone in blocks.items()
-        ]
-        self.cell.reset(self.scene.with_blocks(*placed))
-        self.perceiver = self.cell.camera_perceiver()
-        self.frame("scene")
-        return self.perceiver.percept().state
-
-    def demonstrate(
-        self, block: str, target: str, blocks: dict[str, str], zones: Sequence[str]
-    ) -> Demonstration:
-        self.arrange(blocks, zones)
-        recording = demonstrate_move(
-            self.cell, self.perceiver, self.cell.scene, block, target, seed=len(self.skills)
-        )
-        name = f"demonstration-{self._shots:02d}.npz"
-        recording.save(self.frames / name)
-        self.frame("after the demonstration")
-        demo = segment(recording, source=name)
-        # The first demonstration of an action teaches its motion.
-        self.skills.setdefault(
-            demo.action, learn_move_skill(recording, self.scene.table.height, source=name)
-        )
-        self.say(
-            f"  Recorded {len(recording.t)} samples at {recording.rate:.0f} Hz "
-            f"({recording.t[-1] - recording.t[0]:.1f} s of teleoperation); segmented as "
-            f"{demo.label()}."
-        )
-        return demo
-
-    def execute(
-        self, task: Task, found: Plan, demos: Sequence[Demonstration], record: ScenarioRecord
-    ) -> Execution:
-        executor = Executor(
-            self.cell, self.perceiver, self.cell.scene, self.planner, self.skills, demos,
-            say=self.say, frame=self.frame,
-        )  # fmt: skip
-        started, simulated = time.perf_counter(), self.cell.time
-        person = self._person(task) if self.interference else None
-        execution = executor.run(task, initial=found, between_steps=person)
-        record.timings["execution wall s"] = round(time.perf_counter() - started, 2)
-        record.timings["execution simulated s"] = round(self.cell.time - simulated, 2)
-        self.frame("final")
-        return execution
-
-    def _person(self, task: Task) -> Callable[[int], None] | None:
-        """In the swap, after the first move, a person puts that block back where it was."""
-        if len(task.problem.goal) < 2:
-            return None
-        moved: dict[str, object] = {}
-
-        def between_steps(index: int) -> None:
-            if index == 0:
-                moved.update(self.perceiver.observations_by_name())
-            if index != 1 or moved.get("done"):
-                return
-            moved["done"] = True
-            for atom in sorted(task.problem.init):
-                if atom.predicate != "at":
-                    continue
-                block, zone = atom.args
-                now = self.perceiver.observations_by_name().get(block)
-                start = self.scene.zone(zone)
-                if now is not None and not start.contains(now.x, now.y):
-                    self.say(f"    A person puts {block.replace('_', ' ')} back on zone {zone}.")
-                    self.cell.put_block(block, start.x, start.y)
-                    self.frame(f"a person put {block} back")
-                    return
-
-        return between_steps
-
-    def frame(self, label: str) -> None:
-        if self._record is None:
-            return
-        self._shots += 1
-        name = f"{self._record.number}-{self._shots:02d}.png"
-        write_png(self.frames / name, self.cell.image(self.scene.perception_camera))
-        self._record.frames.append((label, name))
-
-
-class CellStudy(PaperStudy):
-    """The protocol with the cell as its world; tells the world which scenario is running."""
-
-    def _begin(self, number: int, title: str) -> ScenarioRecord:
-        record = super()._begin(number, title)
-        if isinstance(self.world, CellWorld):
-            self.world.begin(record)
-        return record
-
-
-def check_scene(scene: Scene) -> None:
-    missing = [z for z in ZONES_NEEDED if z not in {zone.name for zone in scene.zones}]
-    if missing:
-        raise DemoplanError(
-            f"the study needs zones named {', '.join(ZONES_NEEDED)}; this scene lacks "
-            f"{', '.join(missing)} (its zones: {', '.join(z.name for z in scene.zones)})"
-        )
+@dataclass(frozen=True)
+class StudyResult:
+    records: list[ScenarioRecord]
+    as_expected: bool
+    expected: tuple[str, ...]
+    timings: dict[str, float]
 
 
 def run_study(
@@ -162,46 +47,115 @@ def run_study(
     planner: Planner,
     policy: Policy,
     report: Path,
-    say: Callable[[str], None] = print,
+    on_event: Callable[[Event], None] | None = None,
     interference: bool = True,
-) -> list[ScenarioRecord]:
-    """Run the four scenarios in the cell; write report.md, log.json and frames to `report`.
-
-    The report is assembled in a temporary folder next to `report` and moved into place at the
-    end, so an earlier report is never left half-overwritten."""
+) -> StudyResult:
+    """Run the four scenarios in the cell; write report.md, log.json, the frames and the
+    taught action's library to `report`."""
     check_scene(scene)
+    staging = _staging(report)
+    started = time.perf_counter()
+    try:
+        frames: dict[int, str] = {}
+        with CellWorld(scene, progress=_progress(on_event)) as world:
+            world.connect()
+            built = time.perf_counter() - started
+            bench = Workbench(
+                world, planner, ActionLibrary(staging / "library", cell_vocabulary()),
+                policy=policy, pictures=True,
+            )  # fmt: skip
+            bench.events.subscribe(_frame_saver(staging, frames))
+            if on_event is not None:
+                bench.events.subscribe(on_event)
+            study = PaperStudy(bench, scene, policy, interference)
+            records = study.run()
+            simulated = world.time
+        timings = {
+            "build s": round(built, 2),
+            "total wall s": round(time.perf_counter() - started, 2),
+            "simulated s": round(simulated, 2),
+        }
+        write_report(staging, records, policy, scene, timings, frames, bench)
+        _switch_in(staging, report)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return StudyResult(records, study.as_expected, tuple(o.value for o in study.expected), timings)
+
+
+def _progress(on_event: Callable[[Event], None] | None) -> Callable[[str], None]:
+    def progress(text: str) -> None:
+        if on_event is not None:
+            on_event(Event(EventKind.PROGRESS, text))
+
+    return progress
+
+
+def _frame_saver(folder: Path, frames: dict[int, str]) -> Callable[[Event], None]:
+    shots = {"scenario": 0, "count": 0}
+
+    def save(event: Event) -> None:
+        if event.kind is EventKind.SECTION:
+            shots["scenario"] = int(event.data.get("number", shots["scenario"] + 1))
+        if event.kind is not EventKind.FRAME or event.image is None:
+            return
+        shots["count"] += 1
+        name = f"{shots['scenario']}-{shots['count']:02d}.png"
+        write_png(folder / name, event.image)
+        frames[id(event)] = name
+
+    return save
+
+
+# -- the report folder ------------------------------------------------------------------------
+
+
+def _staging(report: Path) -> Path:
     if report.exists() and not report.is_dir():
         raise InputError(report, None, "exists and is not a folder; give a folder for the report")
     try:
         report.parent.mkdir(parents=True, exist_ok=True)
+        _recover(report)
+        return Path(tempfile.mkdtemp(prefix=f".{report.name}.{os.getpid()}.", dir=report.parent))
     except OSError as exc:
         raise InputError(
             report, None, f"cannot write the report here: {exc.strerror or exc}"
         ) from None
-    staging = Path(tempfile.mkdtemp(prefix=f".{report.name}.", dir=report.parent))
-    started = time.perf_counter()
+
+
+def _recover(report: Path) -> None:
+    """Tidy what killed runs left next to the report: put an old report set aside back if no
+    report took its place, and remove staging folders of processes that are gone."""
+    pattern = re.compile(rf"^\.{re.escape(report.name)}\.(\d+)\.(.+)$")
+    for leftover in sorted(report.parent.glob(f".{report.name}.*")):
+        match = pattern.match(leftover.name)
+        if match is None or _alive(int(match.group(1))):
+            continue
+        if match.group(2) == "old" and not report.exists():
+            leftover.rename(report)
+        else:
+            shutil.rmtree(leftover, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
     try:
-        with SimulatedCell(scene) as cell:
-            built = time.perf_counter() - started
-            world = CellWorld(cell, planner, staging, say, interference)
-            study = CellStudy(planner, policy, say=say, world=world)
-            records = study.run()
-            simulated = cell.time
-        total = time.perf_counter() - started
-        write_report(
-            staging,
-            records,
-            policy,
-            scene,
-            {"build s": built, "total wall s": total, "simulated s": simulated},
-        )
-        if report.exists():
-            shutil.rmtree(report)
-        staging.rename(report)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    return records
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _switch_in(staging: Path, report: Path) -> None:
+    aside = report.parent / f".{report.name}.{os.getpid()}.old"
+    if report.exists():
+        report.rename(aside)
+    staging.rename(report)
+    if aside.exists():
+        shutil.rmtree(aside)
 
 
 def write_report(
@@ -210,60 +164,84 @@ def write_report(
     policy: Policy,
     scene: Scene,
     timings: dict[str, float],
+    frames: dict[int, str],
+    bench: Workbench,
 ) -> None:
     log = {
         "policy": policy.value,
         "zones": [z.name for z in scene.zones],
-        "timings": {k: round(v, 2) for k, v in timings.items()},
-        "scenarios": [
-            {
-                "number": r.number,
-                "name": r.title,
-                "operator_pddl": r.operator_pddl[-1] if r.operator_pddl else "",
-                "operator_pddl_stages": r.operator_pddl,
-                "plan": r.plans[-1] if r.plans else [],
-                "plans": r.plans,
-                "executed_steps": r.executed,
-                "outcome": r.outcome,
-                "perceived_final_state": r.final_state,
-                "explanations": r.explanations,
-                "diagnosis": r.diagnosis,
-                "fixes": r.applied,
-                "notes": r.notes,
-                "frames": [{"label": label, "file": name} for label, name in r.frames],
-                "timings": r.timings,
-            }
-            for r in records
-        ],
+        "blocks": [b.name for b in scene.blocks],
+        "timings": timings,
+        "scenarios": [r.to_json() for r in records],
+        "events": bench.events.to_json(),
     }
     (folder / "log.json").write_text(json.dumps(log, indent=2) + "\n")
     lines = [
         "# demoplan study: the paper's four scenarios in the work cell",
         "",
-        f"Policy `{policy.value}`; zones {', '.join(z.name for z in scene.zones)}; "
-        f"total {timings['total wall s']:.1f} s wall for {timings['simulated s']:.1f} s simulated.",
+        f"Policy `{policy.value}`; zones {', '.join(z.name for z in scene.zones)}; blocks "
+        f"{', '.join(b.name for b in scene.blocks)}; {timings['total wall s']:.1f} s wall for "
+        f"{timings['simulated s']:.1f} s simulated. Everything below is in the order it "
+        "happened.",
         "",
     ]
     for r in records:
-        lines += [f"## Scenario {r.number}: {r.title}", "", f"**Outcome:** {r.outcome}", ""]
-        for i, text in enumerate(r.operator_pddl, 1):
-            lines += [f"Model, stage {i}:", "", "```pddl", text.rstrip(), "```", ""]
-        for plan in r.plans:
-            lines += ["Plan (validated):", "", "```", *plan, "```", ""]
-        if r.executed:
-            lines += [f"Executed: {' '.join(r.executed)}", ""]
-        for explanation in r.explanations:
-            lines += ["Why no plan:", "", *[f"    {x}" for x in explanation], ""]
-        if r.diagnosis:
-            lines += ["Diagnosis:", "", *[f"    {x}" for x in r.diagnosis], ""]
-        if r.applied:
-            lines += ["Fixes applied: " + "; ".join(r.applied), ""]
-        if r.notes:
-            lines += ["Notes: " + "; ".join(r.notes), ""]
-        if r.final_state:
-            lines += ["Perceived at the end: " + "; ".join(r.final_state), ""]
+        lines += [f"## Scenario {r.number}: {r.title}", ""]
+        previous: EventKind | None = None
+        for event in r.events:
+            changed = previous in (EventKind.SCENE_LOADED, EventKind.PERSON_MOVED_BLOCK)
+            lines += _report_lines(event, frames, shown_scene=changed)
+            if event.kind is not EventKind.FRAME:
+                previous = event.kind
+        outcome = r.outcome.value if r.outcome else "not finished"
+        lines += [f"**Outcome:** {outcome}" + (f" ({r.detail})" if r.detail else ""), ""]
         if r.timings:
             lines += ["Timings: " + ", ".join(f"{k} {v}" for k, v in r.timings.items()), ""]
-        for label, name in r.frames:
-            lines += [f"![{label}]({name})", f"*{label}*", ""]
     (folder / "report.md").write_text("\n".join(lines) + "\n")
+
+
+def _report_lines(event: Event, frames: dict[int, str], shown_scene: bool) -> list[str]:
+    """An event as markdown; `shown_scene`: a look at the scene right after it was set up or
+    changed by a person (other looks only confirm what the report already says)."""
+    kind, text, data = event.kind, event.text, event.data
+    if kind is EventKind.FRAME:
+        name = frames.get(id(event))
+        return [f"![{text}]({name})", f"*{text}*", ""] if name else []
+    if kind in (EventKind.ACTION_LEARNED, EventKind.ACTION_CHANGED):
+        needs = "; ".join(f"'{s}'" for s in data["needs"]) or "nothing"
+        does = "; ".join(f"'{s}'" for s in data["does"]) or "nothing"
+        pddl = str(data.get("pddl") or data.get("after"))
+        return [
+            f"**Model — {text}.** Needs {needs}; does {does}.",
+            "",
+            "```pddl",
+            pddl.rstrip(),
+            "```",
+            "",
+        ]
+    if kind is EventKind.PLANNED:
+        steps = [f"{i}. {s}" for i, s in enumerate(data["sentences"], 1)]
+        return ["**Plan** (validated against the model):", "", *steps, ""]
+    if kind is EventKind.NO_PLAN:
+        if "lines" not in data:
+            return [f"**No plan** ({text.removeprefix('no plan (').rstrip(')')}).", ""]
+        return ["**Why no plan:**", "", *[f"    {x}" for x in data["lines"]], ""]
+    if kind is EventKind.RUN_FINISHED:
+        out = [f"**{text[0].upper()}{text[1:]}.**", ""]
+        if data.get("diagnosis"):
+            out += ["Diagnosis:", "", *[f"    {x}" for x in data["diagnosis"]], ""]
+        return out
+    if kind in (EventKind.SECTION, EventKind.RUN_STARTED, EventKind.ACTION_SAVED):
+        return []
+    if kind is EventKind.PERCEIVED:
+        return [f"The camera sees: {text}.", ""] if shown_scene else []
+    if kind is EventKind.STEP_DONE:
+        return [
+            f"Step {data['index']} of {data['total']}: {data['step']}"
+            + ("" if data["ok"] else " — did not do what the model predicted"),
+            "",
+        ]
+    said = text.strip()
+    if not said:
+        return []
+    return [said[0].upper() + said[1:] + ("" if said.endswith(".") else "."), ""]

@@ -57,6 +57,14 @@ def negate(text: str) -> str:
     return f"it is not the case that {text}"
 
 
+def no_longer(text: str) -> str:
+    """ "zone A is empty" → "zone A is no longer empty"."""
+    for verb in (" is ", " are ", " has ", " can "):
+        if verb in text:
+            return text.replace(verb, f"{verb}no longer ", 1)
+    return f"it is no longer the case that {text}"
+
+
 def quote_list(items: list[str]) -> str:
     quoted = [f"'{i}'" for i in items]
     if len(quoted) <= 1:

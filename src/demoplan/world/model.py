@@ -270,3 +270,19 @@ def _product(choices: list[list[str]]) -> Iterator[tuple[str, ...]]:
 
 def _at(where: str) -> str:
     return f" in {where}" if where else ""
+
+
+def candidate_atoms(
+    vocabulary: Vocabulary, terms: Mapping[str, str], equality: bool = True
+) -> list[Atom]:
+    """Every atom over the terms (variables and constants → type), and `=` between variables
+    of compatible types."""
+    atoms = sorted(vocabulary.atoms_over(terms))
+    if equality:
+        variables = sorted(t for t in terms if is_variable(t))
+        for i, x in enumerate(variables):
+            for y in variables[i + 1 :]:
+                tx, ty = terms[x], terms[y]
+                if vocabulary.is_subtype(tx, ty) or vocabulary.is_subtype(ty, tx):
+                    atoms.append(Atom(EQUALITY, (x, y)))
+    return atoms

@@ -1,0 +1,5 @@
+import sys
+
+from demoplan.cli import main
+
+sys.exit(main())

@@ -1,0 +1,153 @@
+"""Commands on the simulated work cell: `cell`, `demonstrate`, `study`, `scenarios`."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from demoplan.cli.common import ExitCode, check_writable, say, with_planner
+from demoplan.errors import DemoplanError
+from demoplan.induction import POLICIES
+from demoplan.planning import Planner
+from demoplan.workbench.events import Event
+from demoplan.workbench.narrative import Narrator
+
+
+def printer(pddl: bool = True) -> Narrator:
+    return Narrator(pddl=pddl)
+
+
+def print_event(narrator: Narrator, event: Event) -> None:
+    for line in narrator.lines(event):
+        say(line)
+
+
+def cmd_cell(args: argparse.Namespace) -> int:
+    from demoplan.scene import load_scene
+
+    scene = load_scene(args.scene)
+    camera = args.camera or scene.perception_camera
+    scene.camera(camera)  # refuse an unknown camera before building anything
+    if args.render:
+        check_writable(args.render, "image")
+    say("building the work cell (MuJoCo physics, Baxter arm, camera) ...")
+    from demoplan.execution.cell import label_zones
+    from demoplan.perception import scene_objects
+    from demoplan.robots.render import write_png
+    from demoplan.robots.sim import open_cell
+    from demoplan.world.cell import cell_vocabulary
+    from demoplan.world.language import sentence
+
+    with open_cell(scene) as cell:
+        cell.park()
+        say("reading the camera ...")
+        percept = cell.camera_perceiver().percept()
+        if args.render:
+            write_png(Path(args.render), label_zones(cell.frame(camera), scene))
+            say(f"rendered camera '{camera}' to {args.render}")
+    objects = scene_objects(scene)
+    vocabulary = cell_vocabulary()
+    facts = [a for a in sorted(percept.state) if a.predicate in ("at", "on", "empty", "held")]
+    say(f"the camera sees: {'; '.join(sentence(a, objects, vocabulary) for a in facts)}")
+    if percept.unseen:
+        say(f"the camera cannot see: {', '.join(sorted(percept.unseen))}")
+    return ExitCode.OK
+
+
+def cmd_demonstrate(args: argparse.Namespace) -> int:
+    from demoplan.scene import load_scene
+
+    scene = load_scene(args.scene)
+    block = scene.block(args.block)
+    scene.zone(args.to)
+    if scene.support_of(block).name == args.to:
+        raise DemoplanError(f"{args.block} is already on zone {args.to}; pick another zone")
+    check_writable(args.output, "recording")
+    say("building the work cell (MuJoCo physics, Baxter arm, camera) ...")
+    from demoplan.demonstration import demonstrate_move, segment
+    from demoplan.robots.sim import open_cell
+
+    with open_cell(scene) as cell:
+        say(f"a person teleoperates the arm: {args.block} onto zone {args.to} ...")
+        recording = demonstrate_move(
+            cell, cell.camera_perceiver(), scene, args.block, args.to, seed=args.seed
+        )
+    demo = segment(recording, source=args.output)
+    recording.save(args.output)
+    say(
+        f"recorded {len(recording.t)} samples at {recording.rate:.0f} Hz over "
+        f"{recording.t[-1] - recording.t[0]:.1f} s -> {args.output}"
+    )
+    say(f"segmented: {demo.label()}")
+    return ExitCode.OK
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from demoplan.scene import load_scene
+
+    started = time.perf_counter()
+    say(
+        f"The paper's four scenarios in the simulated work cell, '{args.policy}' policy. "
+        "Demonstrations are teleoperated by a scripted person; states come from the camera."
+    )
+    scene = load_scene(args.scene)
+    report = Path(args.report)
+    from demoplan.study.workcell import run_study
+
+    narrator = printer(pddl=True)
+
+    def run(planner: Planner) -> int:
+        result = run_study(
+            scene,
+            planner,
+            POLICIES[args.policy],
+            report,
+            on_event=lambda e: print_event(narrator, e),
+            interference=not args.no_interference,
+        )
+        say("")
+        say(f"Summary ({time.perf_counter() - started:.1f} s):")
+        for r in result.records:
+            say(f"  {r.number}. {r.title}: {r.outcome.value if r.outcome else 'not finished'}")
+        say(f"Report: {report / 'report.md'} and {report / 'log.json'}")
+        if not result.as_expected:
+            say(
+                "The scenarios did not end as the paper's protocol expects: "
+                + "; ".join(result.expected)
+            )
+            return ExitCode.NO_RESULT
+        return ExitCode.OK
+
+    return with_planner(args.planner, run)
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from demoplan.execution.symbolic import SymbolicWorld
+    from demoplan.scene import load_scene
+    from demoplan.study.paper import PaperStudy
+    from demoplan.workbench import Workbench
+
+    policy = POLICIES[args.policy]
+    scene = load_scene(args.scene)
+    narrator = printer(pddl=True)
+
+    def run(planner: Planner) -> int:
+        say(
+            f"The paper's four scenarios, symbolic, with the '{args.policy}' policy. What each "
+            "step does comes from a model of the cell (a block put on an occupied zone lands "
+            "on the block there), not from physics; `demoplan study` runs them in the "
+            "simulated work cell."
+        )
+        world = SymbolicWorld(scene)
+        bench = Workbench(world, planner, policy=policy)
+        bench.events.subscribe(lambda e: print_event(narrator, e))
+        study = PaperStudy(bench, scene, policy)
+        records = study.run()
+        say("")
+        say("Summary:")
+        for r in records:
+            say(f"  {r.number}. {r.title}: {r.outcome.value if r.outcome else 'not finished'}")
+        return ExitCode.OK if study.as_expected else ExitCode.NO_RESULT
+
+    return with_planner(args.planner, run)

@@ -1,0 +1,84 @@
+"""What the commands share: exit codes, argument types, the planner's lifetime, printing."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from collections.abc import Callable
+from enum import IntEnum
+from pathlib import Path
+from typing import NoReturn
+
+from demoplan.errors import InputError
+
+
+class ExitCode(IntEnum):
+    OK = 0
+    #: No plan, nothing learned, or a goal or scenario not reached as expected.
+    NO_RESULT = 1
+    #: A file, argument or name the user gave is wrong (one line on stderr says which).
+    BAD_INPUT = 2
+    #: The robot or its camera could not do its part (a motion failed, something not seen).
+    ROBOT = 3
+    INTERRUPTED = 130
+
+
+POLICY_HELP = (
+    "how the action is generalised from demonstrations: 'changed' (the paper's naive model: "
+    "what the demonstration changed about the moved block; you refine it) or 'conservative' "
+    "(safe: everything that held in every demonstration)"
+)
+
+
+def seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number of seconds") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(
+            f"a timeout must be a positive number of seconds, not {text}"
+        )
+    return value
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        # One line, like every other bad-input error (argparse's default adds a usage block).
+        self.exit(ExitCode.BAD_INPUT, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def err(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def say(message: str) -> None:
+    print(message, flush=True)
+
+
+def check_writable(path: str | Path, what: str) -> Path:
+    """Refuse an output path that cannot be written, before any long work starts."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(path, None, f"is a folder; give a file name for the {what}")
+    parent = path.parent if str(path.parent) else Path(".")
+    existing = parent
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InputError(path, None, f"cannot write the {what} here: {existing} is not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise InputError(path, None, f"cannot write the {what} here: permission denied")
+    return path
+
+
+def with_planner(name: str, run: Callable[..., int]) -> int:
+    from demoplan.planning import make_planner
+
+    planner = make_planner(name)
+    try:
+        return run(planner)
+    finally:
+        planner.close()

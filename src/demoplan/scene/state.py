@@ -1,0 +1,28 @@
+"""The symbolic state a scene file describes: where its blocks stand, as atoms."""
+
+from __future__ import annotations
+
+from demoplan.scene.model import Scene
+from demoplan.world.model import Atom, State
+
+
+def scene_state(scene: Scene) -> State:
+    """`at` for a block on a zone, `on` for one on a block, `empty`, `clear` and colours."""
+    atoms: set[Atom] = set()
+    supports = {b.on for b in scene.blocks if b.on is not None}
+    for block in scene.blocks:
+        atoms.add(Atom(block.colour, (block.name,)))
+        if block.on is not None:
+            atoms.add(Atom("on", (block.name, block.on)))
+        elif block.zone is not None:
+            atoms.add(Atom("at", (block.name, block.zone)))
+        if block.name not in supports:
+            atoms.add(Atom("clear", (block.name,)))
+    occupied = {b.zone for b in scene.blocks if b.zone is not None}
+    atoms |= {Atom("empty", (z.name,)) for z in scene.zones if z.name not in occupied}
+    return frozenset(atoms)
+
+
+def scene_objects(scene: Scene) -> dict[str, str]:
+    """The symbolic objects of a scene: its blocks and zones, with their types."""
+    return {**{b.name: "block" for b in scene.blocks}, **{z.name: "zone" for z in scene.zones}}
