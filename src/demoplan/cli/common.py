@@ -23,6 +23,8 @@ class ExitCode(IntEnum):
     #: The robot or its camera could not do its part (a motion failed, something not seen).
     ROBOT = 3
     INTERRUPTED = 130
+    #: Whoever read the output stopped reading (128 + SIGPIPE, as for other tools).
+    OUTPUT_CLOSED = 141
 
 
 POLICY_HELP = (
@@ -56,6 +58,11 @@ def err(message: str) -> None:
 
 def say(message: str) -> None:
     print(message, flush=True)
+
+
+def counted(n: int, thing: str) -> str:
+    """ "1 demonstration", "2 demonstrations"."""
+    return f"{n} {thing}" + ("" if n == 1 else "s")
 
 
 def check_writable(path: str | Path, what: str) -> Path:

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from demoplan.cli.cell import print_event, printer
-from demoplan.cli.common import ExitCode, check_writable, err, say, with_planner
+from demoplan.cli.common import ExitCode, check_writable, counted, err, say, with_planner
 from demoplan.errors import DemoplanError
 from demoplan.execution.result import Outcome
 from demoplan.files import write_atomically
@@ -144,7 +144,7 @@ def cmd_actions(args: argparse.Namespace) -> int:
     for name in sorted(bench.actions, key=str.lower):
         view = bench.view(name)
         params = ", ".join(f"{r.role} = {r.reads}" for r in view.roles)
-        say(f"{view.name} ({params}; {view.demonstrations} demonstration(s))")
+        say(f"{view.name} ({params}; {counted(view.demonstrations, 'demonstration')})")
         say(f"  needs: {_quoted(view.needs)}")
         say(f"  does:  {_quoted(view.does)}")
     return ExitCode.OK
@@ -154,7 +154,7 @@ def cmd_actions_show(args: argparse.Namespace) -> int:
     library = library_of(args)
     library.get(args.name)  # a broken file is reported with its line, not left out
     bench = _reader(args, library)
-    show(bench.view(args.name), proposals=None)
+    show(bench.view(args.name), proposals=None, notes=args.verbose)
     return ExitCode.OK
 
 
@@ -217,24 +217,31 @@ def cmd_actions_remove(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
-def show(view: ActionView, proposals: Support | None, pddl: bool = True) -> None:
-    """An action for a person: roles, needs, does, history, proposals, PDDL."""
+def show(
+    view: ActionView, proposals: Support | None, pddl: bool = True, notes: bool = False
+) -> None:
+    """An action for a person: roles, needs, does, history, proposals, PDDL. `proposals`
+    limits the conditions offered to those with that support (None: every and some)."""
     state = "saved" if view.saved else "not saved"
-    say(f"{view.name} ({view.demonstrations} demonstration(s), {state})")
+    say(f"{view.name} ({counted(view.demonstrations, 'demonstration')}, {state})")
     for role in view.roles:
-        kind = "any" if role.generalised else "fixed"
-        say(f"  role {role.role}: {role.reads} ({kind}; shown with {role.demonstrated})")
+        if role.generalised:
+            say(f"  role {role.role}: {role.reads} (demonstrated with {role.demonstrated})")
+        else:
+            say(f"  role {role.role}: {role.reads} (fixed)")
     say(f"  needs: {_quoted(view.needs)}")
     say(f"  does:  {_quoted(view.does)}")
     for i, change in enumerate(view.changes, 1):
         say(f"  change {i}: {change}")
-    for note in view.notes:
+    for skipped in view.skipped:
+        say(f"  not applied: {skipped}")
+    for note in view.notes if notes else ():
         say(f"  note: {note}")
-    offered = [p for p in view.proposals if not p.used_as]
-    if proposals is not None:
-        offered = [p for p in offered if p.support is proposals]
+    unused = [p for p in view.proposals if not p.used_as]
+    wanted = (proposals,) if proposals is not None else (Support.ALL, Support.SOME)
+    offered = [p for p in unused if p.support in wanted]
     if offered:
-        say("  conditions you can add (held in every / some / none of its demonstrations):")
+        say("  conditions you can add (held in every / some of its demonstrations and steps):")
         for p in offered:
             say(f"    {p.sentence:<44} {_support(p.support)}")
     if pddl:
@@ -307,7 +314,7 @@ def _print_fixes(bench: Workbench, args: argparse.Namespace) -> None:
     say("To apply a suggestion, run one of:")
     for fix in bench.fixes:
         say(f"  {edit_command(bench, fix, getattr(args, 'library', None))}")
-        say(f"      ({fix.text}: {fix.reason})")
+        say(f"      ({fix.reason})")
 
 
 def edit_command(bench: Workbench, fix: Fix, library: str | None) -> str:

@@ -154,8 +154,8 @@ def _missing_preconditions(
                     SuggestionKind.MISSING_PRECONDITION,
                     AddPrecondition(lit),
                     literal_sentence(lit, terms, vocabulary),
-                    f"held every time the action was shown or done ({ev.demos}) but not before "
-                    "this step",
+                    f"it held every time the action was shown or done ({ev.demos}), but not "
+                    "before this step",
                     2.0 + relevance + (0.1 if positive else 0.0),
                 )
             )
@@ -184,15 +184,14 @@ def _missing_effects(
             lit = Literal(atom, False)
         else:
             continue
-        now = " and here too" if seen_now else ""
+        now = ", and here too" if seen_now else ""
         out.append(
             Suggestion(
                 SuggestionKind.MISSING_EFFECT,
                 AddEffect(lit),
                 literal_sentence(lit, terms, vocabulary),
-                f"every time the action was shown or done ({ev.demos}) it changed{now}, but the "
-                "model does not "
-                "predict it",
+                f"it changed every time the action was shown or done ({ev.demos}){now}, but "
+                "the model does not predict it",
                 1.5 + (0.3 if seen_now else 0.0),
             )
         )

@@ -65,7 +65,10 @@ class ActionModel:
 
     operator: Operator
     constants: Mapping[str, str]
+    #: What the learner noticed (facts it left out, and why), for experts.
     notes: tuple[str, ...] = ()
+    #: The person's changes that no longer apply (after a new demonstration, say).
+    skipped: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -136,7 +139,7 @@ class TaughtAction:
             name=self.name,
         )
         op = learned.operator
-        notes = list(learned.notes)
+        skipped: list[str] = []
         to_terms = {f"?{r}": obj for r, obj in self.fixed_objects().items()}
         for change in self.changes:
             if isinstance(change, LiteralChange):
@@ -144,11 +147,11 @@ class TaughtAction:
                 try:
                     op = edit.apply(op)
                 except ModelError as exc:
-                    notes.append(f"your change '{change.describe()}' no longer applies: {exc}")
+                    skipped.append(f"'{change.describe()}' no longer applies: {exc}")
         op = op.renamed(self.current_name)
         objects = {o: t for d in self.demonstrations for o, t in d.objects.items()}
         constants = {c: objects.get(c, learned.constants.get(c, "")) for c in op.constants()}
-        return ActionModel(op, constants, tuple(notes))
+        return ActionModel(op, constants, learned.notes, tuple(skipped))
 
     def operator(self, vocabulary: Vocabulary) -> Operator:
         return self.model(vocabulary).operator
@@ -174,9 +177,8 @@ class TaughtAction:
         before = self.model(vocabulary).operator
         changed = replace(self, changes=(*self.changes, change), undone=())
         after = changed.model(vocabulary)  # raises when the change cannot be learned
-        skipped = set(after.notes) - set(self.model(vocabulary).notes)
-        if skipped:
-            raise ModelError(sorted(skipped)[0].replace("your change", "the change", 1))
+        if len(after.skipped) > len(self.model(vocabulary).skipped):
+            raise ModelError(f"the change {after.skipped[-1]}")
         if after.operator == before:
             raise ModelError(f"{before.name} is like that already: nothing to change")
         return changed

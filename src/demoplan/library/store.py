@@ -192,8 +192,14 @@ class ActionLibrary:
                     raise InputError(path, line_of(text, [kind, index]), str(exc)) from None
             return tuple(items)
 
-        demos = each("demonstrations", Demonstration.from_json)
-        executions = each("executions", Demonstration.from_json)
+        def demonstration(item: Any) -> Demonstration:
+            demo = Demonstration.from_json(item)
+            for atom in sorted(demo.pre | demo.post):
+                self.vocabulary.check_atom(atom, demo.objects, "its states")
+            return demo
+
+        demos = each("demonstrations", demonstration)
+        executions = each("executions", demonstration)
         changes = each("changes", change_from_json)
         undone = each("undone", change_from_json)
         try:

@@ -80,7 +80,9 @@ class ActionView:
     can_undo: bool
     can_redo: bool
     saved: bool
+    #: What the learner left out and why (for experts), and changes that no longer apply.
     notes: tuple[str, ...] = ()
+    skipped: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -211,7 +213,10 @@ class Workbench:
         """A scripted person demonstrates moving `block` onto `target`; the action `name` is
         taught from it (or, if it exists, learns from it as another demonstration)."""
         self.scene.block(block)  # refuse unknown names before anything moves
-        self.emit(EventKind.DEMONSTRATION_STARTED, f"demonstrating {name}: {block} onto {target}")
+        self.emit(
+            EventKind.DEMONSTRATION_STARTED,
+            f"a person demonstrates {name}: {self._phrase(block)} onto {self._phrase(target)}",
+        )
         taught = self.world.demonstrate(block, target, seed=seed)
         return self._learn(name, taught, generalise, policy)
 
@@ -331,6 +336,7 @@ class Workbench:
             can_redo=bool(action.undone),
             saved=saved.name not in self.session.dirty and saved.revision > 0,
             notes=model.notes,
+            skipped=model.skipped,
         )
 
     def change(self, name: str, change: Change) -> ActionView:

@@ -105,8 +105,9 @@ class SentenceReader:
     def _clauses(self, line: str) -> list[Literal]:
         """Split a line at joiners where that leaves known sentences; a template that itself
         contains "and" still reads, because pieces are rejoined when only the whole is known."""
-        if line.startswith("(") and not _JOINER.split(line)[0].endswith(")"):
-            return self._pddl_list(line)
+        atoms = self._pddl_list(line)
+        if atoms is not None:
+            return atoms
         pieces = _JOINER.split(line)
         joiners = _JOINER.findall(line)
         # best[i]: a reading of pieces[:i] as literals, or None.
@@ -119,6 +120,9 @@ class SentenceReader:
                 text = pieces[start]
                 for k in range(start + 1, end):
                     text += joiners[k - 1] + pieces[k]
+                if not text.strip():  # a joiner at the end, or two in a row
+                    best[end] = done
+                    break
                 lit = self._known(text)
                 if lit is not None:
                     best[end] = [*done, lit]
@@ -127,7 +131,7 @@ class SentenceReader:
         if reading is not None:
             return reading
         # Some piece reads as nothing: `literal` raises for it, naming the closest sentences.
-        unread = next(p for p in pieces if self._known(p) is None)
+        unread = next(p for p in pieces if p.strip() and self._known(p) is None)
         return [self.literal(unread)]
 
     def _known(self, text: str) -> Literal | None:
@@ -140,8 +144,12 @@ class SentenceReader:
         found = self._index.get(normalise(stripped))
         return found[0] if found and len(found) == 1 else None
 
-    def _pddl_list(self, line: str) -> list[Literal]:
-        items, depth, start = [], 0, 0
+    def _pddl_list(self, line: str) -> list[Literal] | None:
+        """PDDL atoms side by side (perhaps joined by "and"), or None when the line is not
+        only that."""
+        if not line.startswith("("):
+            return None
+        items, depth, start, outside = [], 0, 0, []
         for i, char in enumerate(line):
             if char == "(":
                 depth += 1
@@ -151,6 +159,13 @@ class SentenceReader:
                 depth -= 1
                 if depth == 0:
                     items.append(line[start : i + 1])
+                elif depth < 0:
+                    return None
+            elif depth == 0:
+                outside.append(char)
+        rest = _JOINER.sub(" ", "".join(outside)).strip()
+        if depth != 0 or rest:
+            return None
         return [self._pddl(item) for item in items]
 
     def _pddl(self, text: str) -> Literal:
