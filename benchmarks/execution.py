@@ -8,7 +8,8 @@
 * Randomised episodes: a zone layout of 3–6 zones, 1–4 blocks of distinct colours on random
   zones, a random goal placing each block on another random zone (distinct zones, so it is
   reachable). The initial state comes from the camera; the plan is validated and executed by the
-  monitoring executor; success means the goal holds in the simulator's true state at the end.
+  monitoring executor; success means the goal holds in the simulator's true state at the end (judged from the
+  block poses by this script, not by the perceiver).
   Every failure is classified: grasp lost, collision, unreachable (IK), perception error, or a
   planning failure.
 * The real-time factor of the simulation while executing, and the wall time of the whole
@@ -32,16 +33,15 @@ from pathlib import Path
 
 import numpy as np
 
-from demoplan.demonstration import demonstrate_move, segment
+from demoplan.execution.cell import CellWorld
 from demoplan.execution.executor import Executor
-from demoplan.execution.result import Outcome
+from demoplan.execution.result import Execution, Outcome
 from demoplan.induction import Demonstration, Policy, learn_operator
-from demoplan.perception import PosePerceiver, scene_objects
+from demoplan.perception import scene_objects
 from demoplan.planning import make_planner
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import COLOURS, Block, Scene, load_scene
-from demoplan.skills import learn_move_skill
-from demoplan.world import Domain, Problem, Task, cell_vocabulary, pos
+from demoplan.world import Atom, Domain, Literal, Problem, Task, cell_vocabulary, pos
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from perception import cpu, random_layout, write_section
@@ -63,10 +63,11 @@ def main() -> int:
     vocabulary = cell_vocabulary()
     planner = make_planner()
     try:
-        with SimulatedCell(paper) as cell:
-            recording = demonstrate_move(cell, cell.camera_perceiver(), paper, "red_block", "A")
-        demo = segment(recording)
-        skill = learn_move_skill(recording, paper.table.height)
+        with CellWorld(paper) as world:
+            world.arrange(paper)
+            taught = world.demonstrate("red_block", "A")
+        demo, skill = taught.demonstration, taught.skill
+        assert skill is not None
         anonymous = Demonstration(demo.action, demo.roles, demo.objects, demo.pre, demo.post)
         operator = learn_operator([anonymous], vocabulary, policy=Policy.CHANGED).operator
         domain = Domain("cell", vocabulary, (operator,))
@@ -78,28 +79,25 @@ def main() -> int:
         done = 0
         while done < args.episodes:
             layout = random_layout(rng, paper.cameras, paper.table)
-            with SimulatedCell(layout) as cell:
-                eyes = cell.camera_perceiver()
-                executor = Executor(
-                    cell, eyes, layout, planner, {"moveObject": skill}, [demo], say=lambda _: None
-                )
+            with CellWorld(layout) as world:
+                world.skills = {"moveObject": skill}
+                executor = Executor(world, planner, {"moveObject": [demo]}, say=lambda _: None)
                 for _ in range(min(args.per_layout, args.episodes - done)):
                     scene, goal = random_episode(rng, layout)
-                    cell.reset(scene)
-                    init = eyes.percept().state
-                    truth = PosePerceiver(cell).percept().state
-                    problem = Problem("episode", "cell", scene_objects(scene), init, goal)
+                    world.arrange(scene)
+                    init = world.observe()
+                    problem = Problem("episode", "cell", scene_objects(scene), init.state, goal)
                     task = Task(domain, problem)
-                    started, sim0 = time.perf_counter(), cell.time
-                    if init != truth:
+                    started, sim0 = time.perf_counter(), world.time
+                    if placements(init.state) != true_placements(world.cell, scene):
                         verdict = "perception error"
                     else:
                         result = executor.run(task)
                         steps += len(result.steps)
                         replans += result.replans
-                        verdict = classify(result, task, PosePerceiver(cell).percept().state)
+                        verdict = classify(result, goal, world.cell, scene)
                     wall += time.perf_counter() - started
-                    simulated += cell.time - sim0
+                    simulated += world.time - sim0
                     results[verdict] += 1
                     done += 1
                     if verdict != "success" and len(failures) < 10:
@@ -145,7 +143,8 @@ def main() -> int:
         "initial state that differs from the simulator's truth counts as a perception error), "
         "plans with Fast Downward, validates the plan and executes it with the monitoring "
         "executor (camera before and after every step, replanning on change). Success is judged "
-        "on the simulator's true state. The study time is `demoplan study` run as a command, "
+        "on the simulator's true block poses, by this script's own test (resting on the table, "
+        "inside the zone), not by the perceiver's code. The study time is `demoplan study` run as a command, "
         "from start to exit, including building the cell.",
     ]
     if failures:
@@ -156,7 +155,7 @@ def main() -> int:
     return 0
 
 
-def random_episode(rng: np.random.Generator, layout: Scene) -> tuple[Scene, tuple]:  # type: ignore[type-arg]
+def random_episode(rng: np.random.Generator, layout: Scene) -> tuple[Scene, tuple[Literal, ...]]:
     zones = [z.name for z in layout.zones]
     count = int(rng.integers(1, min(4, len(zones) - 1) + 1))
     colours = [str(c) for c in rng.permutation(list(COLOURS))[:count]]
@@ -175,17 +174,35 @@ def random_episode(rng: np.random.Generator, layout: Scene) -> tuple[Scene, tupl
     return layout.with_blocks(*blocks), atoms
 
 
-def classify(result: object, task: Task, truth: frozenset) -> str:  # type: ignore[type-arg]
-    from demoplan.execution.result import Execution
+def true_placements(cell: SimulatedCell, scene: Scene) -> set[tuple[str, str]]:
+    """(block, zone) for each block resting on the table inside a zone, from the simulator's
+    poses alone: the truth the episodes are judged by, not computed by the perceiver."""
+    found = set()
+    for name, (position, _) in cell.block_poses().items():
+        size = scene.block(name).size
+        resting = abs(position[2] - (scene.table.height + size / 2)) < size / 4
+        for zone in scene.zones:
+            inside = max(abs(position[0] - zone.x), abs(position[1] - zone.y)) <= zone.size / 2
+            if resting and inside:
+                found.add((name, zone.name))
+    return found
 
-    assert isinstance(result, Execution)
-    if task.goal_reached(truth):
+
+def placements(state: frozenset[Atom]) -> set[tuple[str, str]]:
+    return {(a.args[0], a.args[1]) for a in state if a.predicate == "at"}
+
+
+def classify(
+    result: Execution, goal: tuple[Literal, ...], cell: SimulatedCell, scene: Scene
+) -> str:
+    truth = true_placements(cell, scene)
+    if all((g.atom.args[0], g.atom.args[1]) in truth for g in goal):
         return "success"
     if result.outcome is Outcome.NO_PLAN:
         return "no plan"
-    if result.failure:
-        return result.failure
-    if result.final_state != truth:
+    if result.failure is not None:
+        return result.failure.value
+    if placements(result.final_state) != truth:
         return "perception error"
     return result.outcome.value
 

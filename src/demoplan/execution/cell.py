@@ -179,7 +179,7 @@ class CellWorld:
             raise DemoplanError("no demonstration is being recorded: start one first")
         if self.cell.suction and self.cell.held is not None:
             raise DemoplanError(
-                f"the cup still holds {self.cell.held.replace('_', ' ')}: set it down and switch "
+                f"the cup still holds the {self.cell.held.replace('_', ' ')}: set it down and switch "
                 "the suction off before you stop"
             )
         recorder, (before_blocks, before) = self._recorder, self._recording_before
