@@ -14,8 +14,8 @@ from demoplan.workbench.events import Event
 from demoplan.workbench.narrative import Narrator
 
 
-def printer(pddl: bool = True) -> Narrator:
-    return Narrator(pddl=pddl)
+def printer(pddl: bool = True, saves: bool = True) -> Narrator:
+    return Narrator(pddl=pddl, saves=saves)
 
 
 def print_event(narrator: Narrator, event: Event) -> None:
@@ -95,7 +95,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     report = Path(args.report)
     from demoplan.study.workcell import run_study
 
-    narrator = printer(pddl=True)
+    narrator = printer(pddl=True, saves=False)  # the study's library is part of its report
 
     def run(planner: Planner) -> int:
         result = run_study(

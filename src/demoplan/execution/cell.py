@@ -142,9 +142,6 @@ class CellWorld:
                 f"the scripted person puts blocks on zones; '{target}' is none of "
                 f"{', '.join(z.name for z in self.scene.zones)}"
             )
-        self.progress(
-            f"a person teleoperates the arm: {block.replace('_', ' ')} onto zone {target}"
-        )
         recording = demonstrate_move(
             self.cell, self.cell.camera_perceiver(), self.scene, block, target, seed=seed
         )

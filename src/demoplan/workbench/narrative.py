@@ -8,10 +8,12 @@ _QUIET = (EventKind.FRAME, EventKind.RUN_STARTED, EventKind.SCENE_LOADED)
 
 
 class Narrator:
-    """Turns events into indented lines; `pddl` adds the model's PDDL to every model change."""
+    """Turns events into indented lines; `pddl` adds the model's PDDL to every model change,
+    `saves` tells where each save went."""
 
-    def __init__(self, pddl: bool = True) -> None:
+    def __init__(self, pddl: bool = True, saves: bool = True) -> None:
         self.pddl = pddl
+        self.saves = saves
         self._last: EventKind | None = None
 
     def lines(self, event: Event) -> list[str]:
@@ -54,7 +56,7 @@ class Narrator:
         if kind is EventKind.NARRATION:
             return [text if text.startswith(" ") else f"  {text}"]
         if kind is EventKind.ACTION_SAVED:
-            return [f"  Saved: {text}."]
+            return [f"  Saved: {text}."] if self.saves else []
         return [f"  {text[0].upper()}{text[1:]}."]
 
 
