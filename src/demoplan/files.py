@@ -41,3 +41,32 @@ def _sync_folder(folder: Path) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def check_writable(path: str | Path, what: str) -> Path:
+    """Refuse an output file that cannot be written, before any long work starts: the folder
+    is made if needed and a file is tried in it, so the answer is the file system's own."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(path, None, f"is a folder; give a file name for the {what}")
+    check_folder(path.parent, what)
+    return path
+
+
+def check_folder(folder: Path, what: str) -> Path:
+    """Make sure `folder` exists (or can be made) and files can be created in it."""
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InputError(folder, None, f"cannot write the {what} here: {existing} is a file")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".probe.", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(
+            folder, None, f"cannot write the {what} here: {exc.strerror or exc}"
+        ) from None
+    return folder

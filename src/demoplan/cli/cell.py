@@ -6,8 +6,9 @@ import argparse
 import time
 from pathlib import Path
 
-from demoplan.cli.common import ExitCode, check_writable, say, with_planner
+from demoplan.cli.common import ExitCode, say, with_planner
 from demoplan.errors import DemoplanError
+from demoplan.files import check_writable
 from demoplan.induction import POLICIES
 from demoplan.planning import Planner
 from demoplan.workbench.events import Event

@@ -4,14 +4,10 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 from collections.abc import Callable
 from enum import IntEnum
-from pathlib import Path
 from typing import NoReturn
-
-from demoplan.errors import InputError
 
 
 class ExitCode(IntEnum):
@@ -63,22 +59,6 @@ def say(message: str) -> None:
 def counted(n: int, thing: str) -> str:
     """ "1 demonstration", "2 demonstrations"."""
     return f"{n} {thing}" + ("" if n == 1 else "s")
-
-
-def check_writable(path: str | Path, what: str) -> Path:
-    """Refuse an output path that cannot be written, before any long work starts."""
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(path, None, f"is a folder; give a file name for the {what}")
-    parent = path.parent if str(path.parent) else Path(".")
-    existing = parent
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir():
-        raise InputError(path, None, f"cannot write the {what} here: {existing} is not a folder")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise InputError(path, None, f"cannot write the {what} here: permission denied")
-    return path
 
 
 def with_planner(name: str, run: Callable[..., int]) -> int:

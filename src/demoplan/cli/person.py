@@ -14,10 +14,10 @@ from pathlib import Path
 from typing import Any
 
 from demoplan.cli.cell import print_event, printer
-from demoplan.cli.common import ExitCode, check_writable, counted, err, say, with_planner
+from demoplan.cli.common import ExitCode, counted, err, say, with_planner
 from demoplan.errors import DemoplanError
 from demoplan.execution.result import Outcome
-from demoplan.files import write_atomically
+from demoplan.files import check_writable, write_atomically
 from demoplan.induction import (
     POLICIES,
     AddEffect,

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from demoplan.errors import InputError
 from demoplan.execution.cell import CellWorld
+from demoplan.files import check_folder
 from demoplan.induction import Policy
 from demoplan.library import ActionLibrary
 from demoplan.planning import Planner
@@ -113,8 +114,8 @@ def _frame_saver(folder: Path, frames: dict[int, str]) -> Callable[[Event], None
 def _staging(report: Path) -> Path:
     if report.exists() and not report.is_dir():
         raise InputError(report, None, "exists and is not a folder; give a folder for the report")
+    check_folder(report.parent, "report")
     try:
-        report.parent.mkdir(parents=True, exist_ok=True)
         _recover(report)
         return Path(tempfile.mkdtemp(prefix=f".{report.name}.{os.getpid()}.", dir=report.parent))
     except OSError as exc:
