@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from demoplan.execution.result import Performed
 from demoplan.induction.demonstration import Demonstration
@@ -69,6 +69,18 @@ class TeachingWorld(World, Protocol):
         """A person puts a block on a zone or a block."""
 
     def close(self) -> None: ...
+
+
+@runtime_checkable
+class RecordingWorld(Protocol):
+    """A world that records a person's teleoperation as a demonstration."""
+
+    @property
+    def recording(self) -> bool: ...
+
+    def start_recording(self) -> None: ...
+
+    def stop_recording(self) -> Taught: ...
 
 
 @dataclass(frozen=True)

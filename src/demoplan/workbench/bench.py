@@ -22,7 +22,7 @@ from demoplan.diagnosis.diagnose import Suggestion
 from demoplan.errors import DemoplanError, ModelError, UnknownNameError
 from demoplan.execution.executor import BetweenSteps, Executor, Run
 from demoplan.execution.result import Execution, Outcome, StepRecord
-from demoplan.execution.world import Taught, TeachingWorld
+from demoplan.execution.world import RecordingWorld, Taught, TeachingWorld
 from demoplan.induction import (
     AddEffect,
     AddPrecondition,
@@ -222,20 +222,20 @@ class Workbench:
 
     def start_demonstration(self) -> None:
         """From now on the person's teleoperation is recorded (a world that records motion)."""
-        start = getattr(self.world, "start_recording", None)
-        if start is None:
-            raise DemoplanError("this world records no motion: demonstrate in the work cell")
-        start()
+        self._recorder().start_recording()
         self.emit(EventKind.DEMONSTRATION_STARTED, "recording a demonstration")
 
     def stop_demonstration(
         self, name: str, *, generalise: Sequence[str] = (), policy: Policy | None = None
     ) -> ActionView:
-        stop = getattr(self.world, "stop_recording", None)
-        if stop is None:
-            raise DemoplanError("this world records no motion: demonstrate in the work cell")
-        taught: Taught = stop()
+        """Stop recording; the action `name` is taught from the motion (or learns from it)."""
+        taught = self._recorder().stop_recording()
         return self._learn(name, taught, generalise, policy)
+
+    def _recorder(self) -> RecordingWorld:
+        if not isinstance(self.world, RecordingWorld):
+            raise DemoplanError("this world records no motion: demonstrate in the work cell")
+        return self.world
 
     def demonstrate_from_recording(
         self,
@@ -264,7 +264,7 @@ class Workbench:
             f"observed {demo.label()}",
             demonstration=demo.to_json(),
         )
-        existing = self._find(name)
+        existing = self.find(name)
         if existing is None:
             action = TaughtAction(
                 name,
@@ -302,12 +302,13 @@ class Workbench:
     # -- actions ----------------------------------------------------------------------------
 
     def action(self, name: str) -> SavedAction:
-        found = self._find(name)
+        found = self.find(name)
         if found is None:
             raise UnknownNameError("action", name, self.actions, "the library")
         return found
 
-    def _find(self, name: str) -> SavedAction | None:
+    def find(self, name: str) -> SavedAction | None:
+        """The action of that name (in any case), if there is one."""
         return {n.lower(): a for n, a in self.actions.items()}.get(name.lower())
 
     def view(self, name: str) -> ActionView:
@@ -365,7 +366,7 @@ class Workbench:
         return self.change(name, Specialise(role.removeprefix("?")))
 
     def rename(self, name: str, new_name: str) -> ActionView:
-        if new_name.lower() != name.lower() and self._find(new_name) is not None:
+        if new_name.lower() != name.lower() and self.find(new_name) is not None:
             raise ModelError(f"there is already an action called {new_name}; pick another name")
         return self.change(name, Rename(new_name))
 
@@ -445,7 +446,7 @@ class Workbench:
             raise DemoplanError("this session has no action library")
         with self.library.locked():
             fresh = self.library.get(name)
-            stale = self._find(name)
+            stale = self.find(name)
             if stale is not None:
                 del self.actions[stale.name]
             self.actions[fresh.name] = fresh
@@ -639,7 +640,7 @@ class Workbench:
             # What the robot did is evidence of what the action does, whatever the model
             # predicted: the world, not the model, decided the outcome.
             name = record.step[0]
-            saved = self._find(name)
+            saved = self.find(name)
             if saved is not None:
                 evidence = saved.action.execution(
                     record.step[1], self.vocabulary, record.before, record.observed,
@@ -702,7 +703,7 @@ class Workbench:
         return self._fix(action, suggestion.edit, f"{suggestion.kind.value}: {suggestion.reason}")
 
     def _fix(self, action: str, edit: Edit, reason: str) -> Fix | None:
-        saved = self._find(action)
+        saved = self.find(action)
         if saved is None:
             return None
         change = self._as_change(saved.action, edit)
