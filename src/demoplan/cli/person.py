@@ -119,7 +119,7 @@ def cmd_teach(args: argparse.Namespace) -> int:
 def _policy(args: argparse.Namespace, bench: Workbench) -> Any:
     if args.policy is None:
         return None
-    existing = bench._find(args.name)
+    existing = bench.find(args.name)
     policy = POLICIES[args.policy]
     if existing is not None and existing.action.policy is not policy:
         raise DemoplanError(
