@@ -1,22 +1,26 @@
 """Reading PDDL domains and problems (the STRIPS fragment with typing, negative preconditions and
-equality) with the `pddl` package, into the project's values.
+equality) into the project's values.
 
-Syntax errors become `InputError("file", line, "expected ...")`; constructs outside the
-fragment are refused by name, on the line they appear.
+The reader is demoplan's own: one pass over the s-expressions of `sexpr`, iterative and linear
+in the size of the file, so a deeply nested goal or a problem of millions of atoms reads without
+recursion and in time proportional to its size. Every error is an `InputError` naming the file,
+the line of the construct at fault (from the parser's own positions) and what was expected;
+constructs outside the fragment are refused by name, on the line they appear.
+
+PDDL is case-insensitive: keywords, requirements, and names of types, predicates, actions,
+objects and variables are matched without regard to case. Each name keeps the spelling of its
+declaration, which is what the model shows and writes.
 """
 
 from __future__ import annotations
 
-import re
-import sys
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
-from functools import cache
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import NoReturn
 
-from demoplan.errors import DemoplanError, InputError, UnknownNameError
-from demoplan.pddl.sexpr import SList, Symbol, parse_sexprs
+from demoplan.errors import DemoplanError, InputError
+from demoplan.pddl.sexpr import SExpr, SList, never_closed, no_gc, parse_sexprs_closing, show
 from demoplan.world.model import (
     EQUALITY,
     ROOT_TYPE,
@@ -26,387 +30,98 @@ from demoplan.world.model import (
     Predicate,
     TypeDef,
     Vocabulary,
+    check_name,
 )
 from demoplan.world.task import Domain, Operator, Problem, Task
 
-T = TypeVar("T")
 SUPPORTED_REQUIREMENTS = frozenset({"strips", "typing", "negative-preconditions", "equality"})
+
+MiB = 1 << 20
+#: The largest files read, in bytes. A domain is a few kilobytes; the largest IPC problems a
+#: few megabytes. Past these the planner's grounding would not finish anyway.
+MAX_DOMAIN_BYTES = 8 * MiB
+MAX_PROBLEM_BYTES = 32 * MiB
+
+#: Formula heads outside the fragment, and the requirement each needs.
+_CONSTRUCTS = {
+    "or": "disjunctive-preconditions",
+    "imply": "disjunctive-preconditions",
+    "exists": "existential-preconditions",
+    "forall": "universal-preconditions",
+    "when": "conditional-effects",
+    "increase": "numeric-fluents",
+    "decrease": "numeric-fluents",
+    "assign": "numeric-fluents",
+    "scale-up": "numeric-fluents",
+    "scale-down": "numeric-fluents",
+    "<": "numeric-fluents",
+    ">": "numeric-fluents",
+    "<=": "numeric-fluents",
+    ">=": "numeric-fluents",
+}
+_DOMAIN_SECTIONS = (":requirements", ":types", ":constants", ":predicates", ":action")
+_PROBLEM_SECTIONS = (":domain", ":requirements", ":objects", ":init", ":goal", ":metric")
+
+
+def read_text(path: Path, limit: int = MAX_PROBLEM_BYTES, what: str = "file") -> str:
+    """The file's text (UTF-8, a byte-order mark allowed), refused past `limit` bytes."""
+    try:
+        with path.open("rb") as handle:
+            data = handle.read(limit + 1)
+    except FileNotFoundError:
+        raise InputError(path, None, "no such file") from None
+    except IsADirectoryError:
+        raise InputError(path, None, f"is a folder, not a {what}") from None
+    except OSError as exc:
+        raise InputError(path, None, f"cannot read it: {exc.strerror or exc}") from None
+    if len(data) > limit:
+        raise InputError(
+            path,
+            None,
+            f"is larger than {_size(limit)}, the most demoplan reads for a {what}; "
+            "split it or make it smaller",
+        )
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise InputError(
+            path,
+            None,
+            f"cannot read it: not UTF-8 text (byte 0x{data[exc.start]:02x} on line {line})",
+        ) from None
+
+
+def _size(limit: int) -> str:
+    return f"{limit // MiB} MiB" if limit >= MiB else f"{limit} bytes"
 
 
 def read_domain(path: str | Path, language: Vocabulary | None = None) -> Domain:
     """Read a domain file. `language` supplies sentence templates and type phrases for
     predicates and types of the same name and signature (e.g. the work cell's)."""
     path = Path(path)
-    return _read_domain(read_text(path), path, language)
+    text = read_text(path, MAX_DOMAIN_BYTES, "domain")
+    with no_gc():
+        return _DomainReader(path, language).read(text)
 
 
 def read_problem(path: str | Path, domain: Domain) -> Problem:
+    """Read a problem file and check it against the domain: names resolve to the domain's
+    spelling, and every atom is checked, each error on its line."""
     path = Path(path)
-    text = read_text(path)
-    problem = _read_problem(text, path)
-    if problem.domain.lower() != domain.name.lower():
-        line = _line_of(text, problem.domain)
-        raise InputError(
-            path, line, f"problem is for domain '{problem.domain}', not '{domain.name}'"
-        )
-    return problem
+    text = read_text(path, MAX_PROBLEM_BYTES, "problem")
+    with no_gc():
+        return _ProblemReader(path, domain).read(text)
 
 
 def read_domain_text(text: str, name: str = "<domain>") -> Domain:
     """Parse domain text (writes nothing to disk): used by round-trip checks."""
-    return _read_domain(text, Path(name), None)
+    return _DomainReader(Path(name), None).read(text)
 
 
-def read_problem_text(text: str, name: str = "<problem>") -> Problem:
-    return _read_problem(text, Path(name))
-
-
-def _read_domain(text: str, path: Path, language: Vocabulary | None) -> Domain:
-    from pddl.parser.domain import DomainTransformer
-
-    body, order = _skeleton_bodies_and_order(text, path)
-    tree = _parse(lambda: _grammar("domain").parse(body), path, text)
-    parsed = _parse(lambda: DomainTransformer().transform(tree), path, text)
-    return _convert(lambda: _domain(parsed, language, order), path, text)
-
-
-def _read_problem(text: str, path: Path) -> Problem:
-    from pddl.parser.problem import ProblemTransformer
-
-    tree = _parse(lambda: _grammar("problem").parse(text), path, text)
-    parsed = _parse(lambda: ProblemTransformer().transform(tree), path, text)
-    return _convert(lambda: _problem(parsed), path, text)
-
-
-@cache
-def _grammar(start: str) -> Any:
-    """The `pddl` package's grammar, compiled once. Its transformers keep state between parses
-    (declared constants, requirements), so each parse gets a fresh one."""
-    from lark import Lark
-    from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY
-
-    return Lark(
-        GRAMMAR_FILE.read_text(), parser="lalr", import_paths=[PARSERS_DIRECTORY], start=start
-    )
-
-
-@dataclass(frozen=True)
-class _SourceOrder:
-    """The order predicates and actions appear in the file (the parser returns sets)."""
-
-    predicates: tuple[str, ...] = ()
-    actions: tuple[str, ...] = ()
-
-    def rank(self, names: tuple[str, ...], name: str) -> int:
-        lowered = [n.lower() for n in names]
-        return lowered.index(name.lower()) if name.lower() in lowered else len(lowered)
-
-
-def _skeleton_bodies_and_order(text: str, path: Path) -> tuple[str, _SourceOrder]:
-    """Give actions without `:precondition` or `:effect` (learning skeletons declare only
-    `:parameters`) an empty one, which the parser needs, and note the source order.
-
-    Insertions stay on the lines they are made on, so errors still point at the user's lines."""
-    try:
-        exprs = parse_sexprs(text, path)
-    except InputError:
-        return text, _SourceOrder()  # the PDDL parser reports it, with what it expected
-    inserts: list[tuple[int, int, str]] = []
-    predicates: list[str] = []
-    actions: list[str] = []
-    lines: dict[tuple[str, str], int] = {}
-    for expr in exprs:
-        for item in expr.items if isinstance(expr, SList) else ():
-            if not isinstance(item, SList):
-                continue
-            if item.head() == ":predicates":
-                for declared in item.items[1:]:
-                    if isinstance(declared, SList):
-                        _once(declared.head(), "predicate", declared.line, predicates, lines, path)
-            if item.head() != ":action":
-                continue
-            words = [x.text.lower() if isinstance(x, Symbol) else "" for x in item.items]
-            if len(words) > 1:
-                _once(words[1], "action", item.line, actions, lines, path)
-            if ":precondition" not in words:
-                at = _after_parameters(item, words)
-                inserts.append((at, 0, " :precondition (and)"))
-            if ":effect" not in words:
-                inserts.append((item.end, 1, " :effect (and)"))
-    # From the end backwards, so earlier offsets stay valid; at one offset the effect goes last.
-    for offset, _, insert in sorted(inserts, reverse=True):
-        text = text[:offset] + insert + text[offset:]
-    return text, _SourceOrder(tuple(predicates), tuple(actions))
-
-
-def _once(
-    name: str, kind: str, line: int, seen: list[str], lines: dict[tuple[str, str], int], path: Path
-) -> None:
-    if name in seen:
-        first = lines[(kind, name)]
-        raise InputError(path, line, f"{kind} '{name}' is declared twice (first on line {first})")
-    seen.append(name)
-    lines[(kind, name)] = line
-
-
-def _after_parameters(action: SList, words: list[str]) -> int:
-    if ":parameters" in words:
-        i = words.index(":parameters") + 1
-        if i < len(action.items) and isinstance(action.items[i], SList):
-            return action.items[i].end + 1  # type: ignore[union-attr]
-    return action.end
-
-
-class _Unsupported(Exception):
-    def __init__(self, what: str, near: str) -> None:
-        super().__init__(what)
-        self.what = what
-        self.near = near
-
-
-def read_text(path: Path) -> str:
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(path, None, "no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(path, None, f"cannot read it: {exc}") from None
-
-
-def _parse(parse: Callable[[], T], path: Path, text: str) -> T:
-    import lark
-
-    limit = getattr(sys, "tracebacklimit", None)
-    try:
-        return parse()
-    except lark.exceptions.UnexpectedInput as exc:
-        raise InputError(path, exc.line if exc.line > 0 else None, _expected(exc, text)) from None
-    except lark.exceptions.VisitError as exc:
-        raise _semantic_error(exc.orig_exc, path, text) from None
-    except (ValueError, TypeError, AssertionError, KeyError, AttributeError) as exc:
-        raise _semantic_error(exc, path, text) from None
-    except Exception as exc:
-        from pddl.exceptions import PDDLError
-
-        if isinstance(exc, PDDLError):
-            raise _semantic_error(exc, path, text) from None
-        raise
-    finally:
-        # The `pddl` package lowers the traceback limit while parsing and may not restore it.
-        if limit is None:
-            if hasattr(sys, "tracebacklimit"):
-                del sys.tracebacklimit
-        else:
-            sys.tracebacklimit = limit
-
-
-def _semantic_error(exc: BaseException, path: Path, text: str) -> InputError:
-    """A parse that failed on meaning, not syntax: find the line the message points at."""
-    message = str(exc)
-    missing = re.search(r":([\w-]+) not found", message)
-    if missing and missing.group(1) in _CONSTRUCTS:
-        requirement, keyword = missing.group(1), _CONSTRUCTS[missing.group(1)]
-        line = _line_of_construct(text, keyword)
-        if requirement in SUPPORTED_REQUIREMENTS:
-            return InputError(
-                path,
-                line,
-                f"'({keyword} ...)' needs :{requirement}; add it to the domain's :requirements",
-            )
-        return InputError(
-            path,
-            line,
-            f"'({keyword} ...)' needs :{requirement}, which demoplan does not support; "
-            "use a conjunction of literals",
-        )
-    return InputError(path, _line_of(text, message), _clean(message))
-
-
-def _convert(convert: Callable[[], T], path: Path, text: str) -> T:
-    try:
-        return convert()
-    except _Unsupported as exc:
-        raise InputError(path, _line_of(text, exc.near), exc.what) from None
-    except DemoplanError as exc:
-        raise InputError(path, _line_of(text, str(exc)), str(exc)) from None
-
-
-_CONSTRUCTS = {
-    "disjunctive-preconditions": "or",
-    "existential-preconditions": "exists",
-    "universal-preconditions": "forall",
-    "conditional-effects": "when",
-    "equality": "=",
-    "negative-preconditions": "not",
-}
-
-
-def _line_of_construct(text: str, keyword: str) -> int | None:
-    for number, line in enumerate(text.splitlines(), 1):
-        if re.search(rf"\(\s*{re.escape(keyword)}[\s(]", line, re.IGNORECASE):
-            return number
-    return None
-
-
-def _expected(exc: Any, text: str) -> str:
-    expected = sorted(getattr(exc, "expected", None) or getattr(exc, "allowed", None) or [])
-    names = [_token_name(e) for e in expected][:8]
-    token = getattr(exc, "token", None)
-    if token is not None and getattr(token, "type", "") == "$END":
-        return "unexpected end of file" + (
-            f"; expected {' or '.join(_token_name(e) for e in expected[:8])}" if expected else ""
-        )
-    elif token is not None:
-        found = f"'{token}'"
-    else:
-        char = getattr(exc, "char", "")
-        found = f"'{char}'" if char else "this"
-    listing = f"; expected {' or '.join(names)}" if names else ""
-    return f"unexpected {found} at column {exc.column}{listing}"
-
-
-_TOKEN_NAMES = {"LPAR": "'('", "RPAR": "')'", "NAME": "a name", "VARIABLE": "a ?variable"}
-
-
-def _token_name(name: str) -> str:
-    if name in _TOKEN_NAMES:
-        return _TOKEN_NAMES[name]
-    return name.lower().replace("_", "-")
-
-
-def _clean(message: str) -> str:
-    return re.sub(r"\s+", " ", message).strip() or "malformed PDDL"
-
-
-def _line_of(text: str, message: str) -> int | None:
-    """The line a message points at: an atom it quotes, else the first name it mentions;
-    comments are not searched."""
-    lines = [line.split(";", 1)[0] for line in text.splitlines()]
-    for atom in re.findall(r"\(([^()\s]+)((?:\s+[^()\s]+)*)\)", message):
-        words = [atom[0], *atom[1].split()]
-        pattern = r"\(\s*" + r"\s+".join(re.escape(w) for w in words) + r"\s*\)"
-        for number, line in enumerate(lines, 1):
-            if re.search(pattern, line, re.IGNORECASE):
-                return number
-    for name in re.findall(r"'([^']+)'|\b(\w[\w\-]*)\b", message):
-        word = name[0] or name[1]
-        if len(word) < 2 or word.lower() in {"the", "is", "not", "of", "a", "an", "and"}:
-            continue
-        for number, line in enumerate(lines, 1):
-            if re.search(rf"(?<![\w\-?]){re.escape(word)}(?![\w\-])", line, re.IGNORECASE):
-                return number
-    return None
-
-
-def _tag(type_tags: Iterable[str]) -> str:
-    tags = sorted(type_tags)
-    if len(tags) > 1:
-        raise _Unsupported(f"'either' types are not supported ({' '.join(tags)})", tags[0])
-    return tags[0] if tags else ROOT_TYPE
-
-
-def _domain(parsed: Any, language: Vocabulary | None, order: _SourceOrder) -> Domain:
-    allowed = SUPPORTED_REQUIREMENTS
-    reqs = {str(r).lstrip(":") for r in parsed.requirements}
-    extra = sorted(reqs - allowed)
-    if extra:
-        raise _Unsupported(
-            f"requirement :{extra[0]} is not supported; demoplan handles "
-            f"{' '.join(':' + r for r in sorted(allowed))}",
-            extra[0],
-        )
-    if parsed.derived_predicates or parsed.functions:
-        raise _Unsupported("derived predicates and functions are not supported", "derived")
-    types = []
-    for name, parent in parsed.types.items():
-        if str(name) == ROOT_TYPE:
-            continue
-        known = language.types.get(str(name)) if language else None
-        parent_name = str(parent) if parent else ROOT_TYPE
-        types.append(
-            TypeDef(str(name), parent_name, known.phrase, known.lifted)
-            if known
-            else TypeDef(str(name), parent_name)
-        )
-    predicates = []
-    for p in sorted(parsed.predicates, key=lambda p: order.rank(order.predicates, str(p.name))):
-        params = tuple(Param(str(t.name), _tag(t.type_tags)) for t in p.terms)
-        known_p = language.predicates.get(str(p.name)) if language else None
-        if known_p and [x.type for x in known_p.params] == [x.type for x in params]:
-            predicates.append(Predicate(str(p.name), known_p.params, known_p.template))
-        else:
-            predicates.append(Predicate(str(p.name), params))
-    vocab = Vocabulary.of(types, predicates)
-    constants = {str(c.name): _tag(c.type_tags) for c in parsed.constants}
-    operators = tuple(_action(a) for a in parsed.actions)
-    operators = tuple(sorted(operators, key=lambda o: order.rank(order.actions, o.name)))
-    return Domain(str(parsed.name), vocab, operators, constants, frozenset(reqs))
-
-
-def _action(action: Any) -> Operator:
-    params = tuple(Param(str(v.name), _tag(v.type_tags)) for v in action.parameters)
-    name = str(action.name)
-    pre = _conjuncts(action.precondition, name, "precondition")
-    effects = _conjuncts(action.effect, name, "effect")
-    for lit in effects:
-        if lit.is_equality:
-            raise _Unsupported(f"action '{name}' has an equality in its effect", name)
-    return Operator(
-        name,
-        params,
-        frozenset(pre),
-        frozenset(lit.atom for lit in effects if lit.positive),
-        frozenset(lit.atom for lit in effects if not lit.positive),
-    )
-
-
-def _conjuncts(formula: Any, action: str, part: str) -> list[Literal]:
-    from pddl.logic.base import And, Not
-    from pddl.logic.predicates import EqualTo, Predicate
-
-    if formula is None:
-        return []
-    items = list(formula.operands) if isinstance(formula, And) else [formula]
-    literals = []
-    for item in items:
-        positive = True
-        if isinstance(item, Not):
-            positive, item = False, item.argument
-        if isinstance(item, Predicate):
-            literals.append(
-                Literal(Atom(str(item.name), tuple(_term(t) for t in item.terms)), positive)
-            )
-        elif isinstance(item, EqualTo):
-            atom = Atom(EQUALITY, (_term(item.left), _term(item.right)))
-            literals.append(Literal(atom, positive))
-        else:
-            kind = type(item).__name__
-            raise _Unsupported(
-                f"the {part} of action '{action}' uses {kind}; only a conjunction of "
-                "literals is supported",
-                action,
-            )
-    return literals
-
-
-def _term(term: Any) -> str:
-    from pddl.logic.terms import Variable
-
-    return f"?{term.name}" if isinstance(term, Variable) else str(term.name)
-
-
-def _problem(parsed: Any) -> Problem:
-    from pddl.logic.predicates import Predicate
-
-    objects = {str(o.name): _tag(o.type_tags) for o in parsed.objects}
-    init = []
-    for fact in parsed.init:
-        if not isinstance(fact, Predicate):
-            raise _Unsupported("the initial state may only list atoms", "init")
-        init.append(Atom(str(fact.name), tuple(_term(t) for t in fact.terms)))
-    goal = _conjuncts(parsed.goal, "goal", "goal")
-    domain_name = str(parsed.domain_name) if parsed.domain_name else ""
-    return Problem(str(parsed.name), domain_name, objects, frozenset(init), tuple(goal))
+def read_problem_text(text: str, name: str = "<problem>", domain: Domain | None = None) -> Problem:
+    """Parse problem text; with a domain, check it against it as `read_problem` does."""
+    return _ProblemReader(Path(name), domain).read(text)
 
 
 def read_task(
@@ -417,8 +132,791 @@ def read_task(
     domain = read_domain(domain_path, language)
     problem = read_problem(problem_path, domain)
     try:
-        return Task(domain, problem)
-    except DemoplanError as exc:
-        text = read_text(Path(problem_path))
-        near = exc.name if isinstance(exc, UnknownNameError) else str(exc)
-        raise InputError(problem_path, _line_of(text, f"'{near}'"), str(exc)) from None
+        with no_gc():
+            return Task(domain, problem)
+    except DemoplanError as exc:  # the problem reader checks all of this, on its lines
+        raise InputError(problem_path, None, str(exc)) from None
+
+
+# --- shared ------------------------------------------------------------------------------------
+
+
+class _Reader:
+    """What reading a domain and a problem have in common: one file, its errors, typed lists."""
+
+    kind = "file"
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        #: The line of a '(' never closed: reported when nothing more precise is found.
+        self.unclosed: int | None = None
+
+    def finish(self) -> None:
+        if self.unclosed is not None:
+            raise never_closed(self.path, self.unclosed)
+
+    def fail(self, line: int | None, message: str) -> NoReturn:
+        raise InputError(self.path, line, message)
+
+    def top(self, text: str, kind: str) -> tuple[SList, str, int]:
+        """The one `(define (KIND NAME) ...)` of the text: the list, the name and its line."""
+        exprs, self.unclosed = parse_sexprs_closing(text, self.path)
+        if not exprs:
+            self.fail(1, f"the file is empty: expected (define ({kind} NAME) ...)")
+        first = exprs[0]
+        if not isinstance(first, SList) or first.head() != "define":
+            line = first.line if isinstance(first, SList) else 1
+            self.fail(line, f"expected (define ({kind} NAME) ...), got '{show(first)}'")
+        if len(exprs) > 1:
+            extra = exprs[1]
+            line = extra.line if isinstance(extra, SList) else _last_line(first)
+            self.fail(line, f"expected nothing after the (define ...), got '{show(extra)}'")
+        header = first.items[1] if len(first.items) > 1 else None
+        if (
+            not isinstance(header, SList)
+            or header.head() != kind
+            or len(header.items) != 2
+            or not isinstance(header.items[1], str)
+        ):
+            line = first.lines[1] if len(first.items) > 1 else first.line
+            got = f", got '{show(header)}'" if header is not None else ""
+            self.fail(line, f"expected ({kind} NAME) after 'define'{got}")
+        name = header.items[1]
+        assert isinstance(name, str)
+        self.name_ok(name, kind, header.line)
+        return first, name, header.line
+
+    def name_ok(self, name: str, kind: str, line: int) -> str:
+        try:
+            return check_name(name, kind)
+        except DemoplanError as exc:
+            self.fail(line, str(exc))
+
+    def sections(self, top: SList, allowed: tuple[str, ...]) -> Iterator[tuple[str, SList]]:
+        """The `(:keyword ...)` sections after the header, each with its lower-cased keyword."""
+        for item, line in zip(top.items[2:], top.lines[2:], strict=True):
+            if not isinstance(item, SList) or not item.head().startswith(":"):
+                self.fail(
+                    line,
+                    f"unexpected '{show(item)}' in the {self.kind}: expected a section such as "
+                    f"({allowed[-1]} ...); is a ')' misplaced?",
+                )
+            yield item.head(), item
+
+    def typed_list(
+        self, items: list[SExpr], lines: list[int], variables: bool, what: str
+    ) -> list[tuple[str, str, int]]:
+        """`a b - t c` → [(a, t, line), (b, t, line), (c, object, line)]; types as written."""
+        out: list[tuple[str, str, int]] = []
+        untyped: list[tuple[str, int]] = []
+        i, n = 0, len(items)
+        while i < n:
+            item, line = items[i], lines[i]
+            if item == "-":
+                if not untyped:
+                    self.fail(line, f"'-' with no {what} before it: expected 'name - type'")
+                if i + 1 >= n:
+                    self.fail(line, f"'-' at the end of the {what} list: expected a type after it")
+                type_ = items[i + 1]
+                if isinstance(type_, SList):
+                    if type_.head() == "either":
+                        self.fail(lines[i + 1], "'either' types are not supported")
+                    self.fail(lines[i + 1], f"expected a type name after '-', got '{show(type_)}'")
+                out.extend((name, type_, at) for name, at in untyped)
+                untyped = []
+                i += 2
+                continue
+            if isinstance(item, SList):
+                self.fail(line, f"expected a {what} name, {_got(item)}")
+            if variables != item.startswith("?"):
+                expected = "a ?variable" if variables else "a name (not a ?variable)"
+                self.fail(line, f"expected {expected} in the {what} list, got '{item}'")
+            untyped.append((item, line))
+            i += 1
+        out.extend((name, ROOT_TYPE, at) for name, at in untyped)
+        return out
+
+    def requirements(self, section: SList) -> set[str]:
+        reqs = set()
+        for item, line in zip(section.items[1:], section.lines[1:], strict=True):
+            if not isinstance(item, str) or not item.startswith(":"):
+                self.fail(line, f"expected a requirement like :strips, {_got(item)}")
+            req = item[1:].lower()
+            if req not in SUPPORTED_REQUIREMENTS:
+                self.fail(
+                    line,
+                    f"requirement :{req} is not supported; demoplan handles "
+                    f"{' '.join(':' + r for r in sorted(SUPPORTED_REQUIREMENTS))}",
+                )
+            reqs.add(req)
+        return reqs
+
+
+def _got(item: SExpr) -> str:
+    """ "got '...'", and a hint when the item is a section misplaced by a missing `)`."""
+    if isinstance(item, SList) and item.head().startswith(":"):
+        return f"got '({item.head()} ...)'; is a ')' missing before it?"
+    return f"got '{show(item)}'"
+
+
+def _last_line(expr: SList) -> int:
+    """The line of the last item of a list (an approximation of where it closes)."""
+    while expr.items:
+        last = expr.items[-1]
+        if not isinstance(last, SList):
+            return expr.lines[-1]
+        expr = last
+    return expr.line
+
+
+def _unsupported(head: str, part: str, action: str) -> str:
+    requirement = _CONSTRUCTS[head]
+    if requirement == "numeric-fluents":
+        return (
+            f"'({head} ...)' in {part} needs :numeric-fluents, which demoplan does not support; "
+            "use a conjunction of literals"
+        )
+    return (
+        f"'({head} ...)' needs :{requirement}, which demoplan does not support; "
+        "use a conjunction of literals"
+    )
+
+
+@dataclass
+class _Literal:
+    literal: Literal
+    line: int
+
+
+class _Formula:
+    """Flattening a conjunction of literals, iteratively (any nesting of `and`)."""
+
+    def __init__(self, reader: _Reader, part: str, effect: bool) -> None:
+        self.reader = reader
+        self.part = part
+        self.effect = effect
+
+    def literals(self, expr: SExpr, line: int) -> Iterator[tuple[bool, SList, int]]:
+        """(positive, atom list, line) for each literal, in source order."""
+        stack: list[tuple[SExpr, int]] = [(expr, line)]
+        while stack:
+            item, at = stack.pop()
+            if isinstance(item, str):
+                self.reader.fail(
+                    at, f"expected a literal like (predicate arg ...) in {self.part}, got '{item}'"
+                )
+            if not item.items:
+                continue  # `()`: the empty conjunction
+            head = item.head()
+            if head == "and":
+                stack.extend(reversed(list(zip(item.items[1:], item.lines[1:], strict=True))))
+                continue
+            if head == "not":
+                if len(item.items) != 2 or not isinstance(item.items[1], SList):
+                    self.reader.fail(at, f"expected (not (predicate arg ...)) in {self.part}")
+                inner = item.items[1]
+                assert isinstance(inner, SList)
+                inner_head = inner.head()
+                if inner_head in ("and", "not") or inner_head in _CONSTRUCTS:
+                    self.reader.fail(
+                        at,
+                        f"'(not ({inner_head} ...))' in {self.part}: only a conjunction of "
+                        "literals is supported",
+                    )
+                yield False, inner, at
+                continue
+            if head in _CONSTRUCTS:
+                self.reader.fail(at, _unsupported(head, self.part, ""))
+            yield True, item, at
+
+
+# --- domains -----------------------------------------------------------------------------------
+
+
+@dataclass
+class _Declared:
+    """Declarations so far, by lower-cased name: spelling and line."""
+
+    types: dict[str, tuple[str, str, int]] = field(default_factory=dict)  # name, parent, line
+    predicates: dict[str, tuple[Predicate, int]] = field(default_factory=dict)
+    constants: dict[str, tuple[str, str, int]] = field(default_factory=dict)  # name, type, line
+
+
+class _DomainReader(_Reader):
+    kind = "domain"
+
+    def __init__(self, path: Path, language: Vocabulary | None) -> None:
+        super().__init__(path)
+        self.language = language
+        self.declared = _Declared()
+        self.requirements_: set[str] = set()
+        self._action_lines: dict[str, int] = {}
+
+    def read(self, text: str) -> Domain:
+        top, name, _ = self.top(text, "domain")
+        seen: dict[str, int] = {}
+        actions: list[SList] = []
+        types: SList | None = None
+        constants: SList | None = None
+        predicates: list[SList] = []
+        for keyword, section in self.sections(top, _DOMAIN_SECTIONS):
+            if keyword != ":action" and keyword in seen:
+                self.fail(
+                    section.line,
+                    f"a second ({keyword} ...) section (the first is on line {seen[keyword]})",
+                )
+            seen[keyword] = section.line
+            if keyword == ":requirements":
+                self.requirements_ = self.requirements(section)
+            elif keyword == ":types":
+                types = section
+            elif keyword == ":constants":
+                constants = section
+            elif keyword == ":predicates":
+                predicates.append(section)
+            elif keyword == ":action":
+                actions.append(section)
+            elif keyword == ":functions":
+                self.fail(section.line, "functions (numeric fluents) are not supported")
+            elif keyword == ":derived":
+                self.fail(section.line, "derived predicates are not supported")
+            elif keyword == ":durative-action":
+                self.fail(section.line, "durative actions are not supported")
+            else:
+                self.fail(
+                    section.line,
+                    f"unexpected '({keyword} ...)' in a domain: expected "
+                    f"{', '.join(_DOMAIN_SECTIONS)}",
+                )
+        self.types(types)
+        vocabulary = self.vocabulary(predicates)
+        self.constants(constants)
+        operators = [self.action(section, vocabulary) for section in actions]
+        consts = {n: t for n, t, _ in self.declared.constants.values()}
+        self.finish()
+        try:
+            return Domain(name, vocabulary, tuple(operators), consts, frozenset(self.requirements_))
+        except DemoplanError as exc:  # every check above has a line; this is a safety net
+            self.fail(top.line, str(exc))
+
+    # -- declarations
+
+    def types(self, section: SList | None) -> None:
+        if section is None:
+            return
+        declared = self.declared.types
+        parents: list[tuple[str, int]] = []
+        for name, parent, line in self.typed_list(
+            section.items[1:], section.lines[1:], False, "type"
+        ):
+            if name.lower() == ROOT_TYPE:
+                continue  # `object` is PDDL's root; declaring it says nothing
+            self.name_ok(name, "type", line)
+            if name.lower() in declared:
+                first = declared[name.lower()][2]
+                self.fail(line, f"type '{name}' is declared twice (first on line {first})")
+            declared[name.lower()] = (name, parent, line)
+            parents.append((parent, line))
+        for parent, line in parents:  # a parent never declared is a type of its own
+            if parent.lower() != ROOT_TYPE and parent.lower() not in declared:
+                self.name_ok(parent, "type", line)
+                declared[parent.lower()] = (parent, ROOT_TYPE, line)
+        for key, (name, _, line) in declared.items():
+            seen = {key}
+            parent = declared[key][1].lower()
+            while parent != ROOT_TYPE:
+                if parent in seen:
+                    self.fail(line, f"the types form a cycle through '{name}'")
+                seen.add(parent)
+                parent = declared[parent][1].lower()
+
+    def type_name(self, name: str, line: int, where: str) -> str:
+        if name.lower() == ROOT_TYPE:
+            return ROOT_TYPE
+        found = self.declared.types.get(name.lower())
+        if found is None:
+            known = ", ".join(sorted(n for n, _, _ in self.declared.types.values())) or "none"
+            self.fail(line, f"unknown type '{name}' in {where}; known: {known}")
+        return found[0]
+
+    def vocabulary(self, sections: list[SList]) -> Vocabulary:
+        language = self.language
+        declared = self.declared
+        for section in sections:
+            for item, line in zip(section.items[1:], section.lines[1:], strict=True):
+                if (
+                    not isinstance(item, SList)
+                    or not item.items
+                    or not isinstance(item.items[0], str)
+                    or item.items[0].startswith((":", "?"))
+                ):
+                    self.fail(
+                        line,
+                        f"unexpected '{show(item)}' in (:predicates ...): expected a predicate "
+                        "like (name ?x - type); is a ')' missing before it?",
+                    )
+                name = item.items[0]
+                assert isinstance(name, str)
+                self.name_ok(name, "predicate", line)
+                if name.lower() in declared.predicates:
+                    first = declared.predicates[name.lower()][1]
+                    self.fail(line, f"predicate '{name}' is declared twice (first on line {first})")
+                params = self.params(item.items[1:], item.lines[1:], f"predicate '{name}'")
+                known = language.predicates.get(name) if language else None
+                if known and [p.type for p in known.params] == [p.type for p in params]:
+                    predicate = Predicate(name, known.params, known.template)
+                else:
+                    predicate = Predicate(name, tuple(params))
+                declared.predicates[name.lower()] = (predicate, line)
+        types = []
+        for name, parent, _ in declared.types.values():
+            parent_name = self.type_name(parent, 0, "") if parent != ROOT_TYPE else ROOT_TYPE
+            known_t = language.types.get(name) if language else None
+            types.append(
+                TypeDef(name, parent_name, known_t.phrase, known_t.lifted)
+                if known_t
+                else TypeDef(name, parent_name)
+            )
+        return Vocabulary.of(types, [p for p, _ in declared.predicates.values()])
+
+    def params(self, items: list[SExpr], lines: list[int], where: str) -> list[Param]:
+        params: list[Param] = []
+        seen: dict[str, int] = {}
+        for variable, type_, line in self.typed_list(items, lines, True, "parameter"):
+            name = variable[1:]
+            self.name_ok(name, "parameter", line)
+            if name.lower() in seen:
+                self.fail(line, f"{where} repeats the parameter '{variable}'")
+            seen[name.lower()] = line
+            params.append(Param(name, self.type_name(type_, line, where)))
+        return params
+
+    def constants(self, section: SList | None) -> None:
+        if section is None:
+            return
+        declared = self.declared.constants
+        for name, type_, line in self.typed_list(
+            section.items[1:], section.lines[1:], False, "constant"
+        ):
+            self.name_ok(name, "constant", line)
+            if name.lower() in declared:
+                first = declared[name.lower()][2]
+                self.fail(line, f"constant '{name}' is declared twice (first on line {first})")
+            declared[name.lower()] = (name, self.type_name(type_, line, f"constant '{name}'"), line)
+
+    # -- actions
+
+    def action(self, section: SList, vocabulary: Vocabulary) -> Operator:
+        items, lines = section.items, section.lines
+        if len(items) < 2 or not isinstance(items[1], str) or items[1].startswith(":"):
+            self.fail(section.line, "expected (:action NAME :parameters (...) ...)")
+        name = items[1]
+        assert isinstance(name, str)
+        self.name_ok(name, "action", lines[1])
+        first = self._action_lines.get(name.lower())
+        if first is not None:
+            self.fail(section.line, f"action '{name}' is declared twice (first on line {first})")
+        self._action_lines[name.lower()] = section.line
+        where = f"action '{name}'"
+        parts: dict[str, tuple[SExpr, int]] = {}
+        i = 2
+        while i < len(items):
+            key, line = items[i], lines[i]
+            if not isinstance(key, str) or key.lower() not in (
+                ":parameters",
+                ":precondition",
+                ":effect",
+            ):
+                self.fail(
+                    line,
+                    f"expected :parameters, :precondition or :effect in {where}, {_got(key)}",
+                )
+            key = key.lower()
+            if key in parts:
+                self.fail(line, f"{where} has a second {key}")
+            if i + 1 >= len(items):
+                self.fail(line, f"{key} of {where} has no value: expected '(' after it")
+            parts[key] = (items[i + 1], lines[i + 1])
+            i += 2
+        params: list[Param] = []
+        if ":parameters" in parts:
+            value, line = parts[":parameters"]
+            if not isinstance(value, SList):
+                self.fail(line, f"expected a list of ?parameters after :parameters, got '{value}'")
+            params = self.params(value.items, value.lines, where)
+        terms = self.terms(params)
+        pre: list[Literal] = []
+        if ":precondition" in parts:
+            pre = self.conjunction(*parts[":precondition"], vocabulary, terms, where, False)
+        effects: list[Literal] = []
+        if ":effect" in parts:
+            effects = self.conjunction(*parts[":effect"], vocabulary, terms, where, True)
+        try:
+            return Operator(
+                name,
+                tuple(params),
+                frozenset(pre),
+                frozenset(lit.atom for lit in effects if lit.positive),
+                frozenset(lit.atom for lit in effects if not lit.positive),
+            )
+        except DemoplanError as exc:
+            self.fail(section.line, str(exc))
+
+    def terms(self, params: list[Param]) -> dict[str, tuple[str, str]]:
+        """Lower-cased term → (spelling, type): the constants and the action's variables."""
+        terms = {k: (n, t) for k, (n, t, _) in self.declared.constants.items()}
+        terms.update({p.variable.lower(): (p.variable, p.type) for p in params})
+        return terms
+
+    def conjunction(
+        self,
+        expr: SExpr,
+        line: int,
+        vocabulary: Vocabulary,
+        terms: Mapping[str, tuple[str, str]],
+        where: str,
+        effect: bool,
+    ) -> list[Literal]:
+        part = f"the effect of {where}" if effect else f"the precondition of {where}"
+        typing = {spelling: type_ for spelling, type_ in terms.values()}
+        literals = []
+        for positive, atom_list, at in _Formula(self, part, effect).literals(expr, line):
+            atom = self.atom(atom_list, at, terms, where, vocabulary)
+            if atom.predicate == EQUALITY:
+                if effect:
+                    self.fail(at, f"{where} has an equality in its effect")
+                if "equality" not in self.requirements_:
+                    self.fail(at, "'(= ...)' needs :equality; add it to the domain's :requirements")
+            elif not positive and not effect and "negative-preconditions" not in self.requirements_:
+                self.fail(
+                    at,
+                    "'(not ...)' needs :negative-preconditions; add it to the domain's "
+                    ":requirements",
+                )
+            try:
+                vocabulary.check_atom(atom, typing, where)
+            except DemoplanError as exc:
+                self.fail(at, str(exc))
+            literals.append(Literal(atom, positive))
+        return literals
+
+    def atom(
+        self,
+        expr: SList,
+        line: int,
+        terms: Mapping[str, tuple[str, str]],
+        where: str,
+        vocabulary: Vocabulary,
+    ) -> Atom:
+        words = expr.items
+        if not all(isinstance(w, str) for w in words):
+            self.fail(line, f"expected an atom of names like (predicate arg ...), got '{expr}'")
+        head = str(words[0])
+        if head == EQUALITY:
+            predicate = EQUALITY
+        else:
+            found = self.declared.predicates.get(head.lower())
+            if found is None:
+                known = ", ".join(vocabulary.predicates) or "none"
+                self.fail(line, f"unknown predicate '{head}' in {where}; known: {known}")
+            predicate = found[0].name
+        args: list[str] = []
+        for word in words[1:]:
+            assert isinstance(word, str)
+            term = terms.get(word.lower())
+            if term is None:
+                if word.startswith("?"):
+                    known = ", ".join(sorted(t for t, _ in terms.values() if t.startswith("?")))
+                    self.fail(
+                        line, f"unknown parameter '{word}' in {where}; known: {known or 'none'}"
+                    )
+                known = ", ".join(sorted(t for t, _ in terms.values() if not t.startswith("?")))
+                self.fail(
+                    line,
+                    f"unknown constant '{word}' in {where}; known: {known or 'none'} "
+                    "(declare it in (:constants ...))",
+                )
+            args.append(term[0])
+        return Atom(predicate, tuple(args))
+
+
+# --- problems ----------------------------------------------------------------------------------
+
+
+def known_names(names: Iterable[str], most: int = 20) -> str:
+    """A sorted listing for messages, cut after `most` names."""
+    listing = sorted(set(names))
+    if not listing:
+        return "none"
+    if len(listing) <= most:
+        return ", ".join(listing)
+    return f"{', '.join(listing[:most])}, ... ({len(listing) - most} more)"
+
+
+class AtomReader:
+    """Ground atoms from lists of names, resolved to the declared spelling (case-insensitively)
+    and checked against the predicates and the objects' types.
+
+    Lookup tables are built once; each distinct atom is checked once and then shared, so a
+    trajectory of thousands of states costs a dictionary lookup per repeated atom."""
+
+    def __init__(self, path: Path, vocabulary: Vocabulary, objects: Mapping[str, str]) -> None:
+        self.path = path
+        self.vocabulary = vocabulary
+        self.objects = {name.lower(): (name, type_) for name, type_ in objects.items()}
+        self.predicates = {name.lower(): p for name, p in vocabulary.predicates.items()}
+        below: dict[str, set[str]] = {ROOT_TYPE: {ROOT_TYPE}}
+        for name in vocabulary.types:
+            below.setdefault(name, set())
+            for ancestor in vocabulary.ancestors(name):
+                below.setdefault(ancestor, set()).add(name)
+        below[ROOT_TYPE] |= set(vocabulary.types)
+        #: Per lower-cased predicate: its spelling and the object types each argument accepts.
+        self.signatures = {
+            name.lower(): (p.name, tuple(frozenset(below.get(x.type, {x.type})) for x in p.params))
+            for name, p in vocabulary.predicates.items()
+        }
+        self.cache: dict[object, Atom] = {}
+
+    def object(self, word: str, line: int, where: str) -> tuple[str, str]:
+        found = self.objects.get(word.lower())
+        if found is None:
+            known = known_names(n for n, _ in self.objects.values())
+            raise InputError(self.path, line, f"unknown object '{word}' in {where}; known: {known}")
+        return found
+
+    def atom(self, expr: SList, line: int, where: str) -> Atom:
+        """The atom a list of names stands for; an `InputError` on `line` when it is wrong."""
+        key: object = expr.text if expr.text is not None else tuple(expr.items)
+        cache = self.cache
+        found = cache.get(key)
+        if found is not None:
+            return found
+        # The common case in a few dictionary lookups; anything unusual takes the long way,
+        # which says what is wrong.
+        words = expr.items
+        head = words[0] if words else None
+        signature = self.signatures.get(head.lower()) if isinstance(head, str) else None
+        if signature is not None and len(words) == len(signature[1]) + 1:
+            objects = self.objects
+            names = []
+            i = 1
+            for accepted in signature[1]:
+                word = words[i]
+                obj = objects.get(word.lower()) if isinstance(word, str) else None
+                if obj is None or obj[1] not in accepted:
+                    break
+                names.append(obj[0])
+                i += 1
+            else:
+                atom = Atom(signature[0], tuple(names))
+                cache[key] = atom
+                return atom
+        atom = self._check(expr, line, where)
+        cache[key] = atom
+        return atom
+
+    def _check(self, expr: SList, line: int, where: str) -> Atom:
+        words = expr.items
+        if not words:
+            self.fail(line, f"expected an atom like (predicate arg ...) in {where}, got '()'")
+        if not all(isinstance(w, str) for w in words):
+            self.fail(line, f"expected an atom of names in {where}, got '{expr}'")
+        head = str(words[0])
+        if head.startswith(":"):
+            self.fail(line, f"expected an atom in {where}, {_got(expr)}")
+        if head.lower() == "not":
+            self.fail(line, f"{where} may only list atoms (what is true), got '{expr}'")
+        if head == EQUALITY:
+            if len(words) != 3:
+                self.fail(line, f"equality takes two arguments, got '{expr}'")
+            args = tuple(self.object(str(w), line, where)[0] for w in words[1:])
+            return Atom(EQUALITY, args)
+        predicate = self.predicates.get(head.lower())
+        if predicate is None:
+            known = known_names(self.vocabulary.predicates)
+            self.fail(line, f"unknown predicate '{head}' in {where}; known: {known}")
+        if len(words) - 1 != predicate.arity:
+            self.fail(
+                line,
+                f"{expr}: '{predicate.name}' takes {predicate.arity} argument(s) "
+                f"{predicate} in {where}",
+            )
+        names: list[str] = []
+        for word, param, accepted in zip(
+            words[1:], predicate.params, self.signatures[head.lower()][1], strict=True
+        ):
+            name, type_ = self.object(str(word), line, where)
+            if type_ not in accepted:
+                self.fail(
+                    line,
+                    f"{expr}: '{name}' is a {type_}, but '{predicate.name}' expects a "
+                    f"{param.type} there in {where}",
+                )
+            names.append(name)
+        return Atom(predicate.name, tuple(names))
+
+    def fail(self, line: int, message: str) -> NoReturn:
+        raise InputError(self.path, line, message)
+
+
+class _ProblemReader(_Reader):
+    kind = "problem"
+
+    def __init__(self, path: Path, domain: Domain | None) -> None:
+        super().__init__(path)
+        self.domain = domain
+
+    def read(self, text: str) -> Problem:
+        top, name, _ = self.top(text, "problem")
+        found: dict[str, SList] = {}
+        for keyword, section in self.sections(top, _PROBLEM_SECTIONS):
+            if keyword not in _PROBLEM_SECTIONS:
+                self.fail(
+                    section.line,
+                    f"unexpected '({keyword} ...)' in a problem: expected "
+                    f"{', '.join(_PROBLEM_SECTIONS)}",
+                )
+            if keyword in found:
+                self.fail(
+                    section.line,
+                    f"a second ({keyword} ...) section (the first is on line "
+                    f"{found[keyword].line})",
+                )
+            found[keyword] = section
+        domain_name = self.domain_name(found.get(":domain"), top)
+        requirements = (
+            self.requirements(found[":requirements"]) if ":requirements" in found else set()
+        )
+        if self.domain is not None:
+            requirements |= set(self.domain.declared_requirements)
+        objects = self.objects(found.get(":objects"))
+        for keyword in (":init", ":goal"):
+            if keyword not in found:
+                self.fail(
+                    _last_line(top),
+                    f"the problem has no ({keyword} ...) section: expected one"
+                    + (" (it may be empty)" if keyword == ":init" else ""),
+                )
+        atoms = self.atoms(objects)
+        init = self.init(found[":init"], atoms)
+        goal = self.goal(found[":goal"], atoms, requirements)
+        self.finish()
+        try:
+            return Problem(name, domain_name, objects, init, goal)
+        except DemoplanError as exc:  # every check above has a line; this is a safety net
+            self.fail(top.line, str(exc))
+
+    def domain_name(self, section: SList | None, top: SList) -> str:
+        if section is None:
+            self.fail(top.line, "the problem has no (:domain NAME): expected it after the name")
+        if len(section.items) != 2 or not isinstance(section.items[1], str):
+            self.fail(section.line, f"expected (:domain NAME), got '{section}'")
+        name = section.items[1]
+        assert isinstance(name, str)
+        if self.domain is not None and name.lower() != self.domain.name.lower():
+            self.fail(section.line, f"problem is for domain '{name}', not '{self.domain.name}'")
+        return self.domain.name if self.domain is not None else name
+
+    def objects(self, section: SList | None) -> dict[str, str]:
+        if section is None:
+            return {}
+        domain = self.domain
+        types = {t.lower(): t for t in domain.vocabulary.types} if domain else {}
+        constants = {c.lower(): (c, t) for c, t in domain.constants.items()} if domain else {}
+        objects: dict[str, str] = {}
+        lines: dict[str, int] = {}
+        spelling: dict[str, str] = {}
+        for name, type_, line in self.typed_list(
+            section.items[1:], section.lines[1:], False, "object"
+        ):
+            self.name_ok(name, "object", line)
+            key = name.lower()
+            if key in lines:
+                self.fail(line, f"object '{name}' is declared twice (first on line {lines[key]})")
+            lines[key] = line
+            if domain is not None:
+                if type_.lower() == ROOT_TYPE:
+                    type_ = ROOT_TYPE
+                elif type_.lower() in types:
+                    type_ = types[type_.lower()]
+                else:
+                    known = known_names(domain.vocabulary.types)
+                    self.fail(line, f"unknown type '{type_}' in object '{name}'; known: {known}")
+                if key in constants:
+                    constant, constant_type = constants[key]
+                    if constant_type != type_:
+                        self.fail(
+                            line,
+                            f"object '{name}' is a {type_} in the problem but a {constant_type} "
+                            "constant in the domain",
+                        )
+                    name = constant
+            spelling[key] = name
+            objects[name] = type_
+        return objects
+
+    def atoms(self, objects: Mapping[str, str]) -> AtomReader | None:
+        if self.domain is None:
+            return None
+        return AtomReader(self.path, self.domain.vocabulary, {**self.domain.constants, **objects})
+
+    def init(self, section: SList, atoms: AtomReader | None) -> frozenset[Atom]:
+        read = atoms.atom if atoms is not None else self.plain_atom
+        init = []
+        for item, line in zip(section.items[1:], section.lines[1:], strict=True):
+            if type(item) is not SList:
+                self.fail(line, f"the initial state may only list atoms, {_got(item)}")
+            atom = read(item, line, "the initial state")
+            if atom.predicate == EQUALITY:
+                self.fail(line, f"the initial state may only list atoms, {_got(item)}")
+            init.append(atom)
+        return frozenset(init)
+
+    def plain_atom(self, item: SList, line: int, where: str = "") -> Atom:
+        words = item.items
+        if not words or not all(isinstance(w, str) for w in words) or item.head().startswith(":"):
+            self.fail(line, f"expected an atom of names like (predicate arg ...), {_got(item)}")
+        return Atom(str(words[0]), tuple(str(w) for w in words[1:]))
+
+    def goal(
+        self, section: SList, atoms: AtomReader | None, requirements: set[str]
+    ) -> tuple[Literal, ...]:
+        if len(section.items) > 2:
+            self.fail(section.lines[2], "expected one goal formula: join the goals with (and ...)")
+        if len(section.items) < 2:
+            return ()
+        literals: list[Literal] = []
+        lines: dict[Atom, tuple[bool, int]] = {}
+        formula = _Formula(self, "the goal", effect=False)
+        for positive, item, line in formula.literals(section.items[1], section.lines[1]):
+            if atoms is not None:
+                atom = atoms.atom(item, line, "the goal")
+            else:
+                atom = self.plain_atom(item, line)
+            lit = Literal(atom, positive)
+            if atom.predicate == EQUALITY:
+                if "equality" not in requirements:
+                    self.fail(
+                        line, "'(= ...)' needs :equality; add it to the domain's :requirements"
+                    )
+                if len(atom.args) != 2:
+                    self.fail(line, f"equality takes two arguments, got '{item}'")
+                same = atom.args[0].lower() == atom.args[1].lower()
+                if same != positive:
+                    why = (
+                        "two different objects to be one"
+                        if positive
+                        else "an object to differ from itself"
+                    )
+                    self.fail(line, f"the goal can never hold: {lit} asks {why}")
+            earlier = lines.get(atom)
+            if earlier is not None and earlier[0] != positive:
+                self.fail(
+                    line,
+                    f"the goal contradicts itself: it asks for {lit} here and for "
+                    f"{lit.negate()} on line {earlier[1]}",
+                )
+            lines.setdefault(atom, (positive, line))
+            literals.append(lit)
+        return tuple(literals)
