@@ -1,4 +1,16 @@
-"""Reading a scene from a TOML file, with errors that name the file and line."""
+"""Reading a scene from a TOML file, with errors that name the file, the line and the key.
+
+Three layers, each refusing what it can tell is wrong, on its line:
+
+1. a scan of the text (no parse) refuses arrays nested more than `MAX_NESTING` deep and
+   numbers of more than `MAX_DIGITS` digits, which a scene never has and which would otherwise
+   exhaust the TOML parser's recursion or integer limits;
+2. the file's schema (pydantic, `extra="forbid"`, strict types, finite numbers): unknown keys,
+   missing keys, wrong types, nan and inf, reported with their key path (`cameras[0].pos[2]`);
+3. `scene.model.validate`: ranges, the arm's reach, overlaps, references between elements.
+
+Lines come from a map of the file's keys and tables to the lines they are written on.
+"""
 
 from __future__ import annotations
 
@@ -6,19 +18,84 @@ import re
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
-from demoplan.errors import DemoplanError, InputError
-from demoplan.scene.model import Block, Camera, Scene, Table, Zone
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError
 
-_KEYS = {
-    "": {"table", "zones", "blocks", "cameras", "perception"},
-    "table": {"center", "half_size", "height"},
-    "zones": {"name", "x", "y", "size"},
-    "blocks": {"colour", "zone", "on", "size", "offset", "yaw"},
-    "cameras": {"name", "pos", "target", "fovy", "width", "height", "wrist"},
-    "perception": {"camera"},
+from demoplan.errors import InputError
+from demoplan.scene.model import Block, Camera, KeyPath, Scene, SceneError, Table, Zone
+
+#: The largest scene file read (a scene is a few hundred bytes).
+MAX_SCENE_BYTES = 1 << 20
+MAX_NESTING = 8
+MAX_DIGITS = 30
+
+_DEFAULT_TABLE = Table()
+
+Number = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+Whole = Annotated[int, Strict()]
+Text = Annotated[str, Strict()]
+Flag = Annotated[bool, Strict()]
+Pair = Annotated[list[Number], Field(min_length=2, max_length=2)]
+Triple = Annotated[list[Number], Field(min_length=3, max_length=3)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+class _Table(_Section):
+    center: Pair = list(_DEFAULT_TABLE.center)
+    half_size: Pair = list(_DEFAULT_TABLE.half_size)
+    height: Number = _DEFAULT_TABLE.height
+
+
+class _Zone(_Section):
+    name: Text
+    x: Number
+    y: Number
+    size: Number = 0.10
+
+
+class _Block(_Section):
+    colour: Text
+    zone: Text | None = None
+    on: Text | None = None
+    size: Number = 0.045
+    offset: Pair = [0.0, 0.0]
+    yaw: Number = 0.0
+
+
+class _Camera(_Section):
+    name: Text
+    pos: Triple = [0.0, 0.0, 0.0]
+    target: Triple = [0.0, 0.0, 0.0]
+    fovy: Number = 45.0
+    width: Whole = 320
+    height: Whole = 240
+    wrist: Flag = False
+
+
+class _Perception(_Section):
+    camera: Text = "overhead"
+
+
+class _SceneFile(_Section):
+    table: _Table = _Table()
+    zones: list[_Zone] = []
+    blocks: list[_Block] = []
+    cameras: list[_Camera] = []
+    perception: _Perception = _Perception()
+
+
+_SECTIONS: dict[str, type[_Section]] = {
+    "table": _Table,
+    "zones": _Zone,
+    "blocks": _Block,
+    "cameras": _Camera,
+    "perception": _Perception,
 }
+_SINGULAR = {"zones": "zone", "blocks": "block", "cameras": "camera"}
 
 
 def default_scene_path() -> Path:
@@ -29,143 +106,250 @@ def load_scene(path: str | Path | None = None) -> Scene:
     """The scene in a TOML file (the paper's cell when no path is given)."""
     path = Path(path) if path is not None else default_scene_path()
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as handle:
+            data = handle.read(MAX_SCENE_BYTES + 1)
     except OSError as exc:
         raise InputError(path, None, f"cannot read the scene file: {exc.strerror or exc}") from None
+    if len(data) > MAX_SCENE_BYTES:
+        raise InputError(
+            path, None, f"is larger than {MAX_SCENE_BYTES >> 20} MiB: not a scene file"
+        )
+    try:
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise InputError(path, None, "not a text file: a scene file is TOML in UTF-8") from None
     return parse_scene(text, path)
 
 
 def parse_scene(text: str, path: str | Path = "<scene>") -> Scene:
+    layout = _Layout(text, path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        where = re.search(r"\(at line (\d+), column (\d+)\)", str(exc))
-        line = int(where.group(1)) if where else None
+        found = re.search(r"\(at line (\d+), column (\d+)\)", str(exc))
+        line = int(found.group(1)) if found else None
         message = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(exc))
         raise InputError(path, line, f"not valid TOML: {message}") from None
     try:
-        return _scene(data)
-    except (DemoplanError, TypeError, ValueError, KeyError) as exc:
-        message = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
-        raise InputError(path, _line_of(text, message), message) from None
+        parsed = _SceneFile.model_validate(data)
+    except ValidationError as exc:
+        where, message = _first_error(exc, layout)
+        raise InputError(path, layout.line_of(where), message) from None
+    try:
+        return _scene(parsed)
+    except SceneError as exc:
+        raise InputError(path, layout.line_of(exc.where), str(exc)) from None
 
 
-def _scene(data: dict[str, Any]) -> Scene:
-    _check_keys("", data)
-    table = data.get("table", {})
-    _check_keys("table", table)
-    zones = [_zone(z) for z in _tables(data, "zones")]
-    blocks = [_block(b) for b in _tables(data, "blocks")]
-    cameras = [_camera(c) for c in _tables(data, "cameras")]
-    perception = data.get("perception", {})
-    _check_keys("perception", perception)
-    defaults = Table()
+def _scene(parsed: _SceneFile) -> Scene:
+    t = parsed.table
     return Scene(
-        zones=tuple(zones),
-        blocks=tuple(blocks),
-        table=Table(
-            center=_pair(table.get("center", defaults.center), "table center"),
-            half_size=_pair(table.get("half_size", defaults.half_size), "table half_size"),
-            height=_number(table.get("height", defaults.height), "table height"),
+        zones=tuple(Zone(z.name, z.x, z.y, z.size) for z in parsed.zones),
+        blocks=tuple(
+            Block(b.colour, b.zone, b.on, b.size, (b.offset[0], b.offset[1]), b.yaw)
+            for b in parsed.blocks
         ),
-        cameras=tuple(cameras),
-        perception_camera=str(perception.get("camera", "overhead")),
+        table=Table((t.center[0], t.center[1]), (t.half_size[0], t.half_size[1]), t.height),
+        cameras=tuple(
+            Camera(
+                c.name,
+                (c.pos[0], c.pos[1], c.pos[2]),
+                (c.target[0], c.target[1], c.target[2]),
+                c.fovy,
+                c.width,
+                c.height,
+                c.wrist,
+            )
+            for c in parsed.cameras
+        ),
+        perception_camera=parsed.perception.camera,
     )
 
 
-def _tables(data: dict[str, Any], key: str) -> list[dict[str, Any]]:
-    items = data.get(key, [])
-    if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
-        raise ValueError(f"'{key}' must be a list of tables: write [[{key}]] sections")
-    for item in items:
-        _check_keys(key, item)
-    return items
+# --- schema errors as sentences -----------------------------------------------------------------
 
 
-def _check_keys(section: str, table: Any) -> None:
-    if not isinstance(table, dict):
-        raise ValueError(f"'{section}' must be a table: write [{section}]")
-    unknown = sorted(set(table) - _KEYS[section])
-    if unknown:
-        where = f"in [{section}]" if section else "at the top level"
-        raise ValueError(
-            f"unknown key '{unknown[0]}' {where}; expected one of {', '.join(sorted(_KEYS[section]))}"
-        )
+def _first_error(exc: ValidationError, layout: _Layout) -> tuple[KeyPath, str]:
+    """The error that comes first in the file, as (key path, message)."""
+    errors = [(tuple(e["loc"]), e) for e in exc.errors()]
+    where, error = min(errors, key=lambda item: layout.line_of(item[0]) or 0)
+    return where, f"{_sentence(where, error)} (at {_path_text(where)})"
 
 
-def _zone(z: dict[str, Any]) -> Zone:
-    return Zone(
-        name=_text(z, "name", "zone"),
-        x=_number(z.get("x"), "zone x"),
-        y=_number(z.get("y"), "zone y"),
-        size=_number(z.get("size", 0.10), "zone size"),
-    )
+def _sentence(where: KeyPath, error: Any) -> str:
+    kind, value = error["type"], error.get("input")
+    shown = _shown(value)
+    keys = [k for k in where if isinstance(k, str)]
+    section = keys[0] if keys else ""
+    key = str(where[-1]) if where else ""
+    if kind == "extra_forbidden":
+        expected = ", ".join(sorted(_SECTIONS[section].model_fields if section else _SECTIONS))
+        place = f"in [{section}]" if len(keys) > 1 else "at the top level"
+        return f"unknown key '{key}' {place}; expected one of {expected}"
+    what = _what(where)
+    if kind == "missing":
+        return f"each {_SINGULAR.get(section, section)} needs a '{key}'"
+    if kind == "finite_number":
+        return f"{what} must be a finite number, got {shown}"
+    if kind in ("float_type", "float_parsing"):
+        return f"{what} must be a number, got {shown}"
+    if kind in ("int_type", "int_parsing", "int_from_float"):
+        return f"{what} must be a whole number, got {shown}"
+    if kind == "bool_type":
+        return f"{what} must be true or false, got {shown}"
+    if kind == "string_type":
+        return f"{what} must be a string, got {shown}"
+    if kind in ("too_short", "too_long") or (kind == "list_type" and section != key):
+        size = error.get("ctx", {}).get("min_length") or error.get("ctx", {}).get("max_length")
+        axes = "[x, y]" if size == 2 else "[x, y, z]"
+        return f"{what} must be {size or 'a list of'} numbers {axes}, got {shown}"
+    if kind == "list_type":
+        return f"'{section}' must be a list of tables: write [[{section}]] sections"
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        if section in _SINGULAR:
+            return f"each entry of '{section}' must be a table: write [[{section}]] sections"
+        return f"'{section}' must be a table: write [{section}]"
+    return f"{what}: {error['msg']}"
 
 
-def _block(b: dict[str, Any]) -> Block:
-    return Block(
-        colour=_text(b, "colour", "block"),
-        zone=b.get("zone"),
-        on=b.get("on"),
-        size=_number(b.get("size", 0.045), "block size"),
-        offset=_pair(b.get("offset", [0.0, 0.0]), "block offset"),
-        yaw=_number(b.get("yaw", 0.0), "block yaw"),
-    )
+def _what(where: KeyPath) -> str:
+    keys = [k for k in where if isinstance(k, str)]
+    if not keys:
+        return "the scene"
+    section = _SINGULAR.get(keys[0], keys[0])
+    return " ".join([section, *keys[1:]])
 
 
-def _camera(c: dict[str, Any]) -> Camera:
-    return Camera(
-        name=_text(c, "name", "camera"),
-        pos=_triple(c.get("pos", (0.0, 0.0, 0.0)), "camera pos"),
-        target=_triple(c.get("target", (0.0, 0.0, 0.0)), "camera target"),
-        fovy=_number(c.get("fovy", 45.0), "camera fovy"),
-        width=int(_number(c.get("width", 320), "camera width")),
-        height=int(_number(c.get("height", 240), "camera height")),
-        wrist=_flag(c.get("wrist", False), "camera wrist"),
-    )
+def _path_text(where: KeyPath) -> str:
+    out = ""
+    for key in where:
+        out += f"[{key}]" if isinstance(key, int) else (f".{key}" if out else key)
+    return out or "the top level"
 
 
-def _flag(value: Any, what: str) -> bool:
-    if not isinstance(value, bool):
-        raise ValueError(f"{what} must be true or false, got {value!r}")
-    return value
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
-def _text(table: dict[str, Any], key: str, what: str) -> str:
-    value = table.get(key)
-    if not isinstance(value, str) or not value:
-        raise ValueError(f"each {what} needs a '{key}' (a string)")
-    return value
+# --- where things are in the text ---------------------------------------------------------------
 
 
-def _number(value: Any, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"{what} must be a number, got {value!r}")
-    return float(value)
+_HEADER = re.compile(r"\s*(\[\[?)\s*([^\]\[]+?)\s*\]\]?")
+_KEY = re.compile(
+    r"\s*((?:[A-Za-z0-9_\-]+|\"[^\"]*\"|'[^']*')(?:\s*\.\s*(?:[A-Za-z0-9_\-]+|\"[^\"]*\"|'[^']*'))*)\s*="
+)
 
 
-def _pair(value: Any, what: str) -> tuple[float, float]:
-    if not isinstance(value, list | tuple) or len(value) != 2:
-        raise ValueError(f"{what} must be two numbers [x, y], got {value!r}")
-    return (_number(value[0], what), _number(value[1], what))
+class _Layout:
+    """The lines of a TOML text's tables and keys, by key path; refuses (with the line) nesting
+    deeper than `MAX_NESTING` and numbers longer than `MAX_DIGITS` digits."""
+
+    def __init__(self, text: str, path: str | Path) -> None:
+        self.path = path
+        self.lines: dict[KeyPath, int] = {}
+        counts: dict[KeyPath, int] = {}
+        current: KeyPath = ()
+        state = _ScanState()
+        for number, line in enumerate(text.split("\n"), 1):
+            if state.at_top():
+                header = _HEADER.match(line)
+                key = _KEY.match(line)
+                if header and not key:
+                    parts = _key_parts(header.group(2))
+                    if header.group(1) == "[[":
+                        counts[parts] = counts.get(parts, -1) + 1
+                        current = (*parts, counts[parts])
+                    else:
+                        current = parts
+                    self.lines.setdefault(current, number)
+                    self.lines.setdefault(current[:1], number)
+                    continue
+                if key:
+                    self.lines.setdefault((*current, *_key_parts(key.group(1))), number)
+            state.scan(line, number, path)
+
+    def line_of(self, where: KeyPath) -> int | None:
+        """The line of a key path, or of its nearest enclosing key; a table's `name` line
+        stands for the table (it names the element the message is about)."""
+        for end in range(len(where), 0, -1):
+            prefix = where[:end]
+            if isinstance(prefix[-1], int) and (*prefix, "name") in self.lines:
+                return self.lines[(*prefix, "name")]
+            if prefix in self.lines:
+                return self.lines[prefix]
+        return None
 
 
-def _triple(value: Any, what: str) -> tuple[float, float, float]:
-    if not isinstance(value, list | tuple) or len(value) != 3:
-        raise ValueError(f"{what} must be three numbers [x, y, z], got {value!r}")
-    return (_number(value[0], what), _number(value[1], what), _number(value[2], what))
+def _key_parts(key: str) -> tuple[str, ...]:
+    return tuple(p.strip().strip("\"'") for p in re.findall(r"\"[^\"]*\"|'[^']*'|[^.]+", key))
 
 
-def _line_of(text: str, message: str) -> int | None:
-    """The line a message's first quoted name (or zone/block mention) appears on."""
-    candidates = re.findall(r"'([^']+)'", message)
-    candidates += re.findall(r"\b(?:zones?|blocks?|camera)\s+([A-Za-z]\w*)", message)
-    candidates += re.findall(r"\b(\w+)_block\b", message)
-    for word in candidates:
-        pattern = rf"(?<![\w\-]){re.escape(word)}(?![\w\-])"
-        for number, line in enumerate(text.splitlines(), 1):
-            if not line.lstrip().startswith("#") and re.search(pattern, line):
-                return number
-    return None
+class _ScanState:
+    """Strings, comments and brackets across lines, just enough to know where values nest."""
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.multiline: str | None = None  # the closing quotes of an open multi-line string
+
+    def at_top(self) -> bool:
+        return self.depth == 0 and self.multiline is None
+
+    def scan(self, line: str, number: int, path: str | Path) -> None:
+        i, n = 0, len(line)
+        while i < n:
+            if self.multiline is not None:
+                end = line.find(self.multiline, i)
+                if end < 0:
+                    return
+                i = end + 3
+                self.multiline = None
+                continue
+            c = line[i]
+            if c == "#":
+                return
+            if c in "\"'":
+                if line.startswith(c * 3, i):
+                    self.multiline = c * 3
+                    i += 3
+                    continue
+                i = _string_end(line, i, c)
+                continue
+            if c in "[{":
+                self.depth += 1
+                if self.depth > MAX_NESTING:
+                    raise InputError(
+                        path,
+                        number,
+                        f"arrays or tables nested more than {MAX_NESTING} deep: a scene needs "
+                        "at most 2",
+                    )
+            elif c in "]}":
+                self.depth = max(0, self.depth - 1)
+            elif c.isdigit():
+                j = i
+                while j < n and (line[j].isdigit() or line[j] == "_"):
+                    j += 1
+                if j - i > MAX_DIGITS:
+                    raise InputError(
+                        path,
+                        number,
+                        f"a number of {j - i} digits: a scene's numbers are lengths in metres, "
+                        "angles and pixels",
+                    )
+                i = j
+                continue
+            i += 1
+
+
+def _string_end(line: str, start: int, quote: str) -> int:
+    """The index after the one-line string starting at `start`."""
+    i = start + 1
+    while i < len(line):
+        if quote == '"' and line[i] == "\\":
+            i += 2
+            continue
+        if line[i] == quote:
+            return i + 1
+        i += 1
+    return i

@@ -6,10 +6,23 @@ floor. Zones are squares on the table top; blocks are cubes of one colour each.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 
 from demoplan.errors import ModelError
 from demoplan.world.model import check_name
+
+#: Where in a scene file something is: keys and list indices, e.g. ("zones", 2, "x").
+KeyPath = tuple[str | int, ...]
+
+
+class SceneError(ModelError):
+    """A scene the cell cannot be built or worked in; `where` is the key path at fault."""
+
+    def __init__(self, message: str, where: KeyPath = ()) -> None:
+        super().__init__(message)
+        self.where = where
+
 
 #: Block colours the cell knows, as linear RGB for rendering and hue (degrees) for perception.
 COLOURS: dict[str, tuple[float, float, float]] = {
@@ -83,6 +96,12 @@ class Camera:
 #: The bounding box of where zone centres may be (x, y ranges, robot frame)...
 REACHABLE_X = (0.40, 0.72)
 REACHABLE_Y = (-0.70, -0.10)
+#: ...and the table heights (m) for which that region holds, with a centimetre's margin.
+#: Measured in the cell in 1 cm steps: a block was picked from and placed on zones at six
+#: corners of the region at every height from 0.69 to 0.77 m; at 0.68 m and below the far
+#: corner (0.67, -0.70) is out of reach, at 0.78 m and above the elbow meets the torso at
+#: (0.52, -0.12).
+REACHABLE_TABLE_HEIGHT = (0.70, 0.76)
 
 
 def reachable(x: float, y: float) -> bool:
@@ -155,82 +174,183 @@ class Scene:
 
 
 def validate(scene: Scene) -> None:
-    """Refuse layouts the robot cannot work in, saying which element is wrong and why."""
+    """Refuse layouts the robot cannot work in, saying which element is wrong and why; the
+    error's `where` is the key path of the element in a scene file."""
+    table = scene.table
+    _finite(("table", "center"), "table center", *table.center)
+    _finite(("table", "half_size"), "table half_size", *table.half_size)
+    _finite(("table", "height"), "table height", table.height)
+    if min(table.half_size) <= 0.05 or max(table.half_size) > 2.0:
+        raise SceneError(
+            f"table half_size {table.half_size} is outside 0.05–2 m", ("table", "half_size")
+        )
+    low, high = REACHABLE_TABLE_HEIGHT
+    if not low <= table.height <= high:
+        raise SceneError(
+            f"table height {table.height} m is out of the arm's reach: the table top must be "
+            f"within {low:.2f}–{high:.2f} m",
+            ("table", "height"),
+        )
     names = [z.name for z in scene.zones]
     if not names:
-        raise ModelError("a scene needs at least one zone")
-    if len(set(names)) != len(names):
-        raise ModelError(f"zone names repeat: {sorted(names)}")
-    for zone in scene.zones:
-        check_name(zone.name, "zone")
-        if zone.size <= 0.05:
-            raise ModelError(f"zone {zone.name}: size {zone.size} m is too small for a block")
-        if not scene.table.contains(zone.x, zone.y, zone.size / 2):
-            raise ModelError(f"zone {zone.name} at ({zone.x}, {zone.y}) is not on the table")
+        raise SceneError("a scene needs at least one zone", ("zones",))
+    seen: dict[str, int] = {}
+    for i, zone in enumerate(scene.zones):
+        where: KeyPath = ("zones", i)
+        _named(zone.name, "zone", (*where, "name"))
+        if zone.name in seen:
+            raise SceneError(
+                f"zone names repeat: {zone.name} (zones {seen[zone.name] + 1} and {i + 1})",
+                (*where, "name"),
+            )
+        seen[zone.name] = i
+        _finite((*where, "x"), f"zone {zone.name} x", zone.x)
+        _finite((*where, "y"), f"zone {zone.name} y", zone.y)
+        _finite((*where, "size"), f"zone {zone.name} size", zone.size)
+        if zone.size <= 0.05 or zone.size > 0.5:
+            raise SceneError(
+                f"zone {zone.name}: size {zone.size} m is outside 0.05–0.5 m (a block must fit)",
+                (*where, "size"),
+            )
+        if not table.contains(zone.x, zone.y, zone.size / 2):
+            raise SceneError(f"zone {zone.name} at ({zone.x}, {zone.y}) is not on the table", where)
         if not reachable(zone.x, zone.y):
-            raise ModelError(
+            raise SceneError(
                 f"zone {zone.name} at ({zone.x}, {zone.y}) is out of the arm's reach: zone "
                 f"centres go within x {REACHABLE_X[0]}–{REACHABLE_X[1]}, y {REACHABLE_Y[0]} to "
                 f"{REACHABLE_Y[1]}, and x ≥ 0.52 where y > -0.20 (the torso), x ≥ 0.45 where "
-                "y > -0.45, x ≤ 0.67 where y < -0.62"
+                "y > -0.45, x ≤ 0.67 where y < -0.62",
+                where,
             )
     for i, a in enumerate(scene.zones):
-        for b in scene.zones[i + 1 :]:
+        for j, b in enumerate(scene.zones[i + 1 :], i + 1):
             if a.overlaps(b):
-                raise ModelError(f"zones {a.name} and {b.name} overlap")
-    colours = [b.colour for b in scene.blocks]
-    for block in scene.blocks:
+                raise SceneError(f"zones {a.name} and {b.name} overlap", ("zones", j))
+    colours: dict[str, int] = {}
+    for i, block in enumerate(scene.blocks):
+        where = ("blocks", i)
         if block.colour not in COLOURS:
-            raise ModelError(
-                f"unknown colour '{block.colour}'; known: {', '.join(sorted(COLOURS))}"
+            raise SceneError(
+                f"unknown colour '{block.colour}'; known: {', '.join(sorted(COLOURS))}",
+                (*where, "colour"),
             )
+        if block.colour in colours:
+            raise SceneError(
+                f"each block needs its own colour; blocks {colours[block.colour] + 1} and "
+                f"{i + 1} are both {block.colour}",
+                (*where, "colour"),
+            )
+        colours[block.colour] = i
         if (block.zone is None) == (block.on is None):
-            raise ModelError(f"{block.name} must be on exactly one zone or one block")
+            raise SceneError(f"{block.name} must be on exactly one zone or one block", where)
         if block.zone is not None and block.zone not in names:
-            raise ModelError(f"{block.name} is on zone '{block.zone}'; zones: {', '.join(names)}")
-        if block.on is not None and block.on not in {f"{c}_block" for c in colours}:
-            raise ModelError(f"{block.name} is on '{block.on}', which is not a block of the scene")
-        if not 0.02 <= block.size <= 0.08:
-            raise ModelError(f"{block.name}: size {block.size} m is outside 0.02–0.08 m")
-        if max(abs(block.offset[0]), abs(block.offset[1])) > block.size / 2:
-            raise ModelError(f"{block.name}: offset {block.offset} is more than half a block")
-    if len(set(colours)) != len(colours):
-        raise ModelError(f"each block needs its own colour; got {sorted(colours)}")
-    supports = [b.on for b in scene.blocks if b.on is not None]
-    if len(set(supports)) != len(supports):
-        raise ModelError("two blocks are stacked on the same block")
-    for zone_name in names:
-        on_zone = [b.name for b in scene.blocks if b.zone == zone_name]
-        if len(on_zone) > 1:
-            raise ModelError(
-                f"zone {zone_name} holds {len(on_zone)} blocks side by side: {on_zone}"
+            raise SceneError(
+                f"{block.name} is on zone '{block.zone}'; zones: {', '.join(names)}",
+                (*where, "zone"),
             )
-    for block in scene.blocks:
-        scene.support_of(block)  # rejects stacking cycles
+        _finite((*where, "size"), f"{block.name} size", block.size)
+        if not 0.02 <= block.size <= 0.08:
+            raise SceneError(
+                f"{block.name}: size {block.size} m is outside 0.02–0.08 m", (*where, "size")
+            )
+        _finite((*where, "offset"), f"{block.name} offset", *block.offset)
+        if max(abs(block.offset[0]), abs(block.offset[1])) > block.size / 2:
+            raise SceneError(
+                f"{block.name}: offset {block.offset} is more than half a block",
+                (*where, "offset"),
+            )
+        _finite((*where, "yaw"), f"{block.name} yaw", block.yaw)
+        if abs(block.yaw) > 360:
+            raise SceneError(
+                f"{block.name}: yaw {block.yaw}° is outside -360–360°", (*where, "yaw")
+            )
+    blocks = {f"{c}_block" for c in colours}
+    supports: dict[str, int] = {}
+    for i, block in enumerate(scene.blocks):
+        if block.on is None:
+            continue
+        if block.on not in blocks:
+            raise SceneError(
+                f"{block.name} is on '{block.on}', which is not a block of the scene",
+                ("blocks", i, "on"),
+            )
+        if block.on in supports:
+            raise SceneError(
+                f"two blocks are stacked on {block.on} (blocks {supports[block.on] + 1} and "
+                f"{i + 1})",
+                ("blocks", i, "on"),
+            )
+        supports[block.on] = i
+    for zone_name in names:
+        on_zone = [(i, b.name) for i, b in enumerate(scene.blocks) if b.zone == zone_name]
+        if len(on_zone) > 1:
+            raise SceneError(
+                f"zone {zone_name} holds {len(on_zone)} blocks side by side: "
+                f"{[n for _, n in on_zone]}",
+                ("blocks", on_zone[1][0], "zone"),
+            )
+    for i, block in enumerate(scene.blocks):
+        try:
+            scene.support_of(block)  # rejects stacking cycles
+        except ModelError as exc:
+            raise SceneError(str(exc), ("blocks", i, "on")) from None
     sizes = {b.size for b in scene.blocks}
     if len(sizes) > 1:
-        raise ModelError(f"all blocks of a scene must have one size; got {sorted(sizes)}")
-    if scene.table.height <= 0.1 or min(scene.table.half_size) <= 0.05:
-        raise ModelError("the table needs a height above 0.1 m and half-sizes above 0.05 m")
-    cameras = [c.name for c in scene.cameras]
-    if len(set(cameras)) != len(cameras):
-        raise ModelError(f"camera names repeat: {sorted(cameras)}")
-    for camera in scene.cameras:
-        check_name(camera.name, "camera")
+        raise SceneError(
+            f"all blocks of a scene must have one size; got {sorted(sizes)}", ("blocks",)
+        )
+    cameras: dict[str, int] = {}
+    for i, camera in enumerate(scene.cameras):
+        where = ("cameras", i)
+        _named(camera.name, "camera", (*where, "name"))
+        if camera.name in cameras:
+            raise SceneError(f"camera names repeat: {camera.name}", (*where, "name"))
+        cameras[camera.name] = i
+        _finite((*where, "pos"), f"camera {camera.name} pos", *camera.pos)
+        _finite((*where, "target"), f"camera {camera.name} target", *camera.target)
+        if max(abs(v) for v in (*camera.pos, *camera.target)) > 10.0:
+            raise SceneError(
+                f"camera {camera.name}: pos and target must be within 10 m of the robot",
+                (*where, "pos"),
+            )
+        _finite((*where, "fovy"), f"camera {camera.name} fovy", camera.fovy)
         if not 1.0 <= camera.fovy <= 150.0:
-            raise ModelError(f"camera {camera.name}: fovy {camera.fovy}° is outside 1–150°")
+            raise SceneError(
+                f"camera {camera.name}: fovy {camera.fovy}° is outside 1–150°", (*where, "fovy")
+            )
         if not (16 <= camera.width <= 1920 and 16 <= camera.height <= 1080):
-            raise ModelError(
+            key = "width" if not 16 <= camera.width <= 1920 else "height"
+            raise SceneError(
                 f"camera {camera.name}: {camera.width}×{camera.height} pixels is outside "
-                "16×16 to 1920×1080"
+                "16×16 to 1920×1080",
+                (*where, key),
             )
         if not camera.wrist and camera.pos == camera.target:
-            raise ModelError(f"camera {camera.name}: pos and target are the same point")
+            raise SceneError(
+                f"camera {camera.name}: pos and target are the same point", (*where, "target")
+            )
     if scene.perception_camera not in cameras:
-        raise ModelError(
+        raise SceneError(
             f"the perception camera '{scene.perception_camera}' is not among the cameras "
-            f"({', '.join(cameras) or 'none'}): add a [[cameras]] entry named so"
+            f"({', '.join(cameras) or 'none'}): add a [[cameras]] entry named so",
+            ("perception", "camera"),
         )
-    perceiving = next(c for c in scene.cameras if c.name == scene.perception_camera)
+    perceiving = scene.cameras[cameras[scene.perception_camera]]
     if perceiving.wrist:
-        raise ModelError("the perception camera must be a fixed camera, not the wrist camera")
+        raise SceneError(
+            "the perception camera must be a fixed camera, not the wrist camera",
+            ("perception", "camera"),
+        )
+
+
+def _finite(where: KeyPath, what: str, *values: float) -> None:
+    if not all(math.isfinite(v) for v in values):
+        shown = values[0] if len(values) == 1 else values
+        raise SceneError(f"{what} must be a finite number, got {shown}", where)
+
+
+def _named(name: str, kind: str, where: KeyPath) -> None:
+    try:
+        check_name(name, kind)
+    except ModelError as exc:
+        raise SceneError(str(exc), where) from None
