@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -15,7 +17,7 @@ from typing import NoReturn
 
 from demoplan.errors import DemoplanError
 from demoplan.files import write_atomically
-from demoplan.induction import POLICIES, Policy, learn_domain
+from demoplan.induction import POLICIES, LearnedDomain, Policy, learn_domain
 from demoplan.planning import DEFAULT_PLANNER, PLANNERS, Outcome, Planner, make_planner, plan
 from demoplan.world.cell import cell_vocabulary
 
@@ -59,14 +61,19 @@ def cmd_learn(args: argparse.Namespace) -> int:
     for note in learned.notes if args.verbose else ():
         print(f"  note: {note}")
     if not learned.domain.operators:
-        _err(f"nothing learned: no action was seen succeeding ({', '.join(learned.unlearned)})")
+        _err(f"nothing learned: {_not_learned(learned)}")
         return EXIT_NO_RESULT
     write_atomically(Path(args.output), domain_to_pddl(learned.domain))
     names = ", ".join(op.name for op in learned.domain.operators)
     print(f"learned {len(learned.domain.operators)} action(s) ({names}) -> {args.output}")
     if learned.unlearned:
-        print(f"not learned (never seen succeeding): {', '.join(learned.unlearned)}")
+        print(f"not learned: {_not_learned(learned)}")
     return EXIT_OK
+
+
+def _not_learned(learned: LearnedDomain) -> str:
+    """Each action left out, and why: "moveObject: no demonstration shows it succeeding"."""
+    return "; ".join(f"{name}: {learned.reasons.get(name, '?')}" for name in learned.unlearned)
 
 
 def _with_planner(name: str, run: Callable[[Planner], int]) -> int:
@@ -84,7 +91,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     task = read_task(args.domain, args.problem, cell_vocabulary())
 
     def run(planner: Planner) -> int:
-        result = plan(task, planner, optimal=args.optimal, timeout=args.timeout)
+        result = plan(task, planner, optimal=args.optimal, timeout=_remaining(args))
         if args.verbose and result.log:
             _err(result.log.rstrip())
         if result.outcome is Outcome.TIMEOUT:
@@ -114,7 +121,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
     task = read_task(args.domain, args.problem, cell_vocabulary())
 
     def run(planner: Planner) -> int:
-        result = plan(task, planner, timeout=args.timeout)
+        result = plan(task, planner, timeout=_remaining(args))
         if result.solved:
             assert result.plan is not None
             print(f"There is a plan of {len(result.plan)} step(s); nothing to explain.")
@@ -290,11 +297,50 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _OutOfTime(BaseException):
+    """The command's --timeout passed (a BaseException, like Ctrl-C: nothing may swallow it)."""
+
+
+def _within_timeout(args: argparse.Namespace) -> int:
+    """Run the command. With --timeout, the time covers reading and planning together: reading
+    is stopped when it is up, and the planner gets what is left (`_remaining`)."""
+    seconds = getattr(args, "timeout", None)
+    if seconds is None or threading.current_thread() is not threading.main_thread():
+        return int(args.run(args))
+
+    def expire(signum: int, frame: object) -> None:
+        raise _OutOfTime
+
+    args.started = time.monotonic()
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        return int(args.run(args))
+    except _OutOfTime:
+        _err(
+            f"no result within {seconds:g} s: reading the input took longer; try a larger --timeout"
+        )
+        return EXIT_NO_RESULT
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _remaining(args: argparse.Namespace) -> float:
+    """The planner's share of --timeout: what reading left. The planner bounds its own call
+    from here on (and reports a timeout as such), so the reading alarm is stopped."""
+    started: float | None = getattr(args, "started", None)
+    if started is None:
+        return float(args.timeout)
+    signal.setitimer(signal.ITIMER_REAL, 0)
+    return max(float(args.timeout) - (time.monotonic() - started), 0.001)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        code: int = args.run(args)
+        code: int = _within_timeout(args)
     except DemoplanError as exc:
         print(f"demoplan: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -305,8 +305,14 @@ def _variables(atom: Atom) -> int:
 class LearnedDomain:
     domain: Domain
     notes: tuple[str, ...]
-    #: Skeleton actions no demonstration showed succeeding; they are left out of the domain.
+    #: Skeleton actions left out of the domain: no demonstration showed them succeeding, or
+    #: the effects learned were empty (nothing changed), which would be an action doing nothing.
     unlearned: tuple[str, ...]
+    #: Why each action of `unlearned` was left out, in a sentence.
+    reasons: Mapping[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reasons", MappingProxyType(dict(self.reasons)))
 
 
 def learn_domain(
@@ -319,10 +325,12 @@ def learn_domain(
     operators: list[Operator] = []
     notes: list[str] = []
     unlearned: list[str] = []
+    reasons: dict[str, str] = {}
     for op in skeleton.operators:
         mine = [d for d in demos if d.action.lower() == op.name.lower()]
         if not any(d.succeeded for d in mine):
             unlearned.append(op.name)
+            reasons[op.name] = "no demonstration shows it succeeding"
             continue
         learned = learn_operator(
             mine,
@@ -334,7 +342,16 @@ def learn_domain(
             negative_preconditions="negative-preconditions" in reqs,
             equality="equality" in reqs,
         )
-        operators.append(learned.operator)
         notes.extend(learned.notes)
+        if not (learned.operator.add or learned.operator.delete):
+            unchanged = [d for d in mine if d.succeeded and d.pre == d.post]
+            unlearned.append(op.name)
+            reasons[op.name] = (
+                f"its effects came out empty: nothing changed in {len(unchanged)} of its "
+                f"{sum(d.succeeded for d in mine)} successful demonstration(s)"
+                + (f" (first: {unchanged[0].label()})" if unchanged else "")
+            )
+            continue
+        operators.append(learned.operator)
     domain = Domain(skeleton.name, skeleton.vocabulary, tuple(operators), skeleton.constants)
-    return LearnedDomain(domain, tuple(notes), tuple(unlearned))
+    return LearnedDomain(domain, tuple(notes), tuple(unlearned), reasons)
