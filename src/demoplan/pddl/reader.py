@@ -205,9 +205,10 @@ class _Reader:
 
     def typed_list(
         self, items: list[SExpr], lines: list[int], variables: bool, what: str
-    ) -> list[tuple[str, str, int]]:
-        """`a b - t c` → [(a, t, line), (b, t, line), (c, object, line)]; types as written."""
-        out: list[tuple[str, str, int]] = []
+    ) -> list[tuple[str, str, int, int]]:
+        """`a b - t c` → [(a, t, line, line of t), (b, ...), (c, object, line, line)]; names
+        and types as written."""
+        out: list[tuple[str, str, int, int]] = []
         untyped: list[tuple[str, int]] = []
         i, n = 0, len(items)
         while i < n:
@@ -222,7 +223,7 @@ class _Reader:
                     if type_.head() == "either":
                         self.fail(lines[i + 1], "'either' types are not supported")
                     self.fail(lines[i + 1], f"expected a type name after '-', got '{show(type_)}'")
-                out.extend((name, type_, at) for name, at in untyped)
+                out.extend((name, type_, at, lines[i + 1]) for name, at in untyped)
                 untyped = []
                 i += 2
                 continue
@@ -233,7 +234,7 @@ class _Reader:
                 self.fail(line, f"expected {expected} in the {what} list, got '{item}'")
             untyped.append((item, line))
             i += 1
-        out.extend((name, ROOT_TYPE, at) for name, at in untyped)
+        out.extend((name, ROOT_TYPE, at, at) for name, at in untyped)
         return out
 
     def requirements(self, section: SList) -> set[str]:
@@ -253,9 +254,12 @@ class _Reader:
 
 
 def _got(item: SExpr) -> str:
-    """ "got '...'", and a hint when the item is a section misplaced by a missing `)`."""
+    """ "got '...'", and a hint when the item is a section or keyword that a missing `)` has
+    put inside the list before it."""
     if isinstance(item, SList) and item.head().startswith(":"):
         return f"got '({item.head()} ...)'; is a ')' missing before it?"
+    if isinstance(item, str) and item.startswith(":"):
+        return f"got '{item}'; is a ')' missing before it?"
     return f"got '{show(item)}'"
 
 
@@ -303,7 +307,7 @@ class _Formula:
             item, at = stack.pop()
             if isinstance(item, str):
                 self.reader.fail(
-                    at, f"expected a literal like (predicate arg ...) in {self.part}, got '{item}'"
+                    at, f"expected a literal like (predicate arg ...) in {self.part}, {_got(item)}"
                 )
             if not item.items:
                 continue  # `()`: the empty conjunction
@@ -406,7 +410,7 @@ class _DomainReader(_Reader):
             return
         declared = self.declared.types
         parents: list[tuple[str, int]] = []
-        for name, parent, line in self.typed_list(
+        for name, parent, line, parent_line in self.typed_list(
             section.items[1:], section.lines[1:], False, "type"
         ):
             if name.lower() == ROOT_TYPE:
@@ -416,7 +420,7 @@ class _DomainReader(_Reader):
                 first = declared[name.lower()][2]
                 self.fail(line, f"type '{name}' is declared twice (first on line {first})")
             declared[name.lower()] = (name, parent, line)
-            parents.append((parent, line))
+            parents.append((parent, parent_line))
         for parent, line in parents:  # a parent never declared is a type of its own
             if parent.lower() != ROOT_TYPE and parent.lower() not in declared:
                 self.name_ok(parent, "type", line)
@@ -482,27 +486,28 @@ class _DomainReader(_Reader):
     def params(self, items: list[SExpr], lines: list[int], where: str) -> list[Param]:
         params: list[Param] = []
         seen: dict[str, int] = {}
-        for variable, type_, line in self.typed_list(items, lines, True, "parameter"):
+        for variable, type_, line, type_line in self.typed_list(items, lines, True, "parameter"):
             name = variable[1:]
             self.name_ok(name, "parameter", line)
             if name.lower() in seen:
                 self.fail(line, f"{where} repeats the parameter '{variable}'")
             seen[name.lower()] = line
-            params.append(Param(name, self.type_name(type_, line, where)))
+            params.append(Param(name, self.type_name(type_, type_line, where)))
         return params
 
     def constants(self, section: SList | None) -> None:
         if section is None:
             return
         declared = self.declared.constants
-        for name, type_, line in self.typed_list(
+        for name, type_, line, type_line in self.typed_list(
             section.items[1:], section.lines[1:], False, "constant"
         ):
             self.name_ok(name, "constant", line)
             if name.lower() in declared:
                 first = declared[name.lower()][2]
                 self.fail(line, f"constant '{name}' is declared twice (first on line {first})")
-            declared[name.lower()] = (name, self.type_name(type_, line, f"constant '{name}'"), line)
+            type_ = self.type_name(type_, type_line, f"constant '{name}'")
+            declared[name.lower()] = (name, type_, line)
 
     # -- actions
 
@@ -827,7 +832,7 @@ class _ProblemReader(_Reader):
         objects: dict[str, str] = {}
         lines: dict[str, int] = {}
         spelling: dict[str, str] = {}
-        for name, type_, line in self.typed_list(
+        for name, type_, line, type_line in self.typed_list(
             section.items[1:], section.lines[1:], False, "object"
         ):
             self.name_ok(name, "object", line)
@@ -842,7 +847,9 @@ class _ProblemReader(_Reader):
                     type_ = types[type_.lower()]
                 else:
                     known = known_names(domain.vocabulary.types)
-                    self.fail(line, f"unknown type '{type_}' in object '{name}'; known: {known}")
+                    self.fail(
+                        type_line, f"unknown type '{type_}' in object '{name}'; known: {known}"
+                    )
                 if key in constants:
                     constant, constant_type = constants[key]
                     if constant_type != type_:

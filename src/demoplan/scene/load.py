@@ -183,8 +183,9 @@ def _sentence(where: KeyPath, error: Any) -> str:
     section = keys[0] if keys else ""
     key = str(where[-1]) if where else ""
     if kind == "extra_forbidden":
-        expected = ", ".join(sorted(_SECTIONS[section].model_fields if section else _SECTIONS))
-        place = f"in [{section}]" if len(keys) > 1 else "at the top level"
+        model = _SECTIONS.get(section) if len(keys) > 1 else None
+        expected = ", ".join(sorted(model.model_fields if model else _SECTIONS))
+        place = f"in [{section}]" if model else "at the top level"
         return f"unknown key '{key}' {place}; expected one of {expected}"
     what = _what(where)
     if kind == "missing":
