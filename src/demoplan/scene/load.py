@@ -116,8 +116,13 @@ def load_scene(path: str | Path | None = None) -> Scene:
         )
     try:
         text = data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise InputError(path, None, "not a text file: a scene file is TOML in UTF-8") from None
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise InputError(
+            path,
+            line,
+            f"not a text file (byte 0x{data[exc.start]:02x}): a scene file is TOML in UTF-8",
+        ) from None
     return parse_scene(text, path)
 
 
@@ -128,6 +133,8 @@ def parse_scene(text: str, path: str | Path = "<scene>") -> Scene:
     except tomllib.TOMLDecodeError as exc:
         found = re.search(r"\(at line (\d+), column (\d+)\)", str(exc))
         line = int(found.group(1)) if found else None
+        if line is None and "end of document" in str(exc):
+            line = text.count("\n") + (not text.endswith("\n"))
         message = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(exc))
         raise InputError(path, line, f"not valid TOML: {message}") from None
     try:
