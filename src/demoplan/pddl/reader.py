@@ -355,6 +355,7 @@ class _DomainReader(_Reader):
         self.declared = _Declared()
         self.requirements_: set[str] = set()
         self._action_lines: dict[str, int] = {}
+        self._accepts: dict[str, tuple[frozenset[str], ...]] | None = None
 
     def read(self, text: str) -> Domain:
         top, name, _ = self.top(text, "domain")
@@ -598,12 +599,24 @@ class _DomainReader(_Reader):
                     "'(not ...)' needs :negative-preconditions; add it to the domain's "
                     ":requirements",
                 )
-            try:
-                vocabulary.check_atom(atom, typing, where)
-            except DemoplanError as exc:
-                self.fail(at, str(exc))
+            if not self.well_typed(atom, typing, vocabulary):
+                try:
+                    vocabulary.check_atom(atom, typing, where)
+                except DemoplanError as exc:
+                    self.fail(at, str(exc))
             literals.append(Literal(atom, positive))
         return literals
+
+    def well_typed(self, atom: Atom, typing: Mapping[str, str], vocabulary: Vocabulary) -> bool:
+        """Whether the atom's arguments have the predicate's types (a table lookup each)."""
+        if atom.predicate == EQUALITY:
+            return len(atom.args) == 2
+        if self._accepts is None:
+            self._accepts = _accepted_types(vocabulary)
+        accepts = self._accepts.get(atom.predicate)
+        if accepts is None or len(accepts) != len(atom.args):
+            return False
+        return all(typing.get(a) in ok for a, ok in zip(atom.args, accepts, strict=True))
 
     def atom(
         self,
@@ -658,6 +671,21 @@ def known_names(names: Iterable[str], most: int = 20) -> str:
     return f"{', '.join(listing[:most])}, ... ({len(listing) - most} more)"
 
 
+def _accepted_types(vocabulary: Vocabulary) -> dict[str, tuple[frozenset[str], ...]]:
+    """Per predicate, the types each argument may have (the parameter's type and its
+    subtypes), computed once from the type hierarchy."""
+    below: dict[str, set[str]] = {ROOT_TYPE: {ROOT_TYPE}}
+    for name in vocabulary.types:
+        below.setdefault(name, set())
+        for ancestor in vocabulary.ancestors(name):
+            below.setdefault(ancestor, set()).add(name)
+    below[ROOT_TYPE] |= set(vocabulary.types)
+    return {
+        p.name: tuple(frozenset(below.get(x.type, {x.type})) for x in p.params)
+        for p in vocabulary.predicates.values()
+    }
+
+
 class AtomReader:
     """Ground atoms from lists of names, resolved to the declared spelling (case-insensitively)
     and checked against the predicates and the objects' types.
@@ -670,17 +698,9 @@ class AtomReader:
         self.vocabulary = vocabulary
         self.objects = {name.lower(): (name, type_) for name, type_ in objects.items()}
         self.predicates = {name.lower(): p for name, p in vocabulary.predicates.items()}
-        below: dict[str, set[str]] = {ROOT_TYPE: {ROOT_TYPE}}
-        for name in vocabulary.types:
-            below.setdefault(name, set())
-            for ancestor in vocabulary.ancestors(name):
-                below.setdefault(ancestor, set()).add(name)
-        below[ROOT_TYPE] |= set(vocabulary.types)
+        accepts = _accepted_types(vocabulary)
         #: Per lower-cased predicate: its spelling and the object types each argument accepts.
-        self.signatures = {
-            name.lower(): (p.name, tuple(frozenset(below.get(x.type, {x.type})) for x in p.params))
-            for name, p in vocabulary.predicates.items()
-        }
+        self.signatures = {name.lower(): (name, accepts[name]) for name in vocabulary.predicates}
         self.cache: dict[object, Atom] = {}
 
     def object(self, word: str, line: int, where: str) -> tuple[str, str]:
