@@ -331,6 +331,16 @@ def test_messages_name_the_same_object_whatever_the_hash_seed(tmp_path: Path) ->
     assert f"{problem}:{line}: unknown object 'q1' in the initial state" in messages.pop()
 
 
+@pytest.mark.parametrize("literal", ["(not ())", "()", "(not (and))", "(and (not))", "(= ?obj)"])
+def test_empty_and_malformed_literals_are_refused_on_their_line(literal: str) -> None:
+    text = DOMAIN.replace("(empty ?to))", f"(empty ?to)\n      {literal})", 1)
+    if literal == "()":  # the empty formula is allowed: an empty conjunction
+        read_domain_text(text)
+        return
+    error = error_of(read_domain_text, text.replace(":typing", ":typing :equality"), "d.pddl")
+    assert error.line == line_with(text, literal)
+
+
 def test_a_missing_parenthesis_is_found_where_it_is_missing() -> None:
     text = DOMAIN.replace("(empty ?to))", "(empty ?to)", 1)  # the precondition is left open
     error = error_of(read_domain_text, text, "d.pddl")

@@ -627,7 +627,7 @@ class _DomainReader(_Reader):
         vocabulary: Vocabulary,
     ) -> Atom:
         words = expr.items
-        if not all(isinstance(w, str) for w in words):
+        if not words or not all(isinstance(w, str) for w in words):
             self.fail(line, f"expected an atom of names like (predicate arg ...), got '{expr}'")
         head = str(words[0])
         if head == EQUALITY:
