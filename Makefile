@@ -1,7 +1,7 @@
 # Tasks (each installs what it needs first):
 #   make run     the main job: the paper's study, end to end in the simulated work cell
 #   make test    lint, type-check and the test suite
-#   make bench   the benchmarks, results to docs/benchmarks.md
+#   make bench   the benchmarks, results to docs/benchmarks.md (reading, learning and fuzzing too)
 #   make fmt     format the code
 PYTHON ?= python3
 VENV := .venv
@@ -43,6 +43,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/planning.py
 	$(BIN)/python benchmarks/perception.py
 	$(BIN)/python benchmarks/execution.py
+	$(BIN)/python benchmarks/learning.py
+	$(BIN)/python benchmarks/fuzz.py
 
 fmt: $(STAMP)
 	$(BIN)/ruff check --fix src tests benchmarks

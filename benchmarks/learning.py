@@ -277,8 +277,8 @@ def reading(root: Path, sizes: list[int], before: Path | None) -> list[Reading]:
         d = root / f"read-{target}"
         d.mkdir(parents=True)
         domain = d / "domain.pddl"
-        domain.write_text(big_domain(target * MB))
-        n = max(4, int((target * MB / 160) ** 0.5))  # ~160 bytes of atoms per grid cell
+        domain.write_text(big_domain(min(target, 7) * MB))  # domains are limited to 8 MiB
+        n = max(4, int((target * MB / 230) ** 0.5))  # ~230 bytes of atoms per grid cell
         problem_text, sokoban = sokoban_text(n)
         (d / "sokoban.pddl").write_text(sokoban)
         problem = d / "problem.pddl"
