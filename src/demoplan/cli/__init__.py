@@ -14,7 +14,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from demoplan.cli.common import POLICY_HELP, ExitCode, Parser, seconds
+from demoplan.cli.common import POLICY_HELP, ExitCode, Parser, run_within_timeout, seconds
 from demoplan.errors import DemoplanError, RobotError
 
 POLICY_NAMES = ("changed", "conservative")
@@ -215,7 +215,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-        code: int = args.run(args)
+        code = run_within_timeout(args)
     except RobotError as exc:
         print(f"demoplan: the robot could not do it: {exc}", file=sys.stderr)
         return ExitCode.ROBOT

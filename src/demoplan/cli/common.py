@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
+import threading
+import time
 from collections.abc import Callable
 from enum import IntEnum
 from typing import NoReturn
@@ -69,3 +72,42 @@ def with_planner(name: str, run: Callable[..., int]) -> int:
         return run(planner)
     finally:
         planner.close()
+
+
+class _OutOfTime(BaseException):
+    """The command's --timeout passed (a BaseException, like Ctrl-C: nothing may swallow it)."""
+
+
+def run_within_timeout(args: argparse.Namespace) -> int:
+    """Run the command. With --timeout, the time covers reading and planning together: reading
+    is stopped when it is up, and the planner gets what is left (`remaining`)."""
+    seconds = getattr(args, "timeout", None)
+    if seconds is None or threading.current_thread() is not threading.main_thread():
+        return int(args.run(args))
+
+    def expire(signum: int, frame: object) -> None:
+        raise _OutOfTime
+
+    args.started = time.monotonic()
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        return int(args.run(args))
+    except _OutOfTime:
+        err(
+            f"no result within {seconds:g} s: reading the input took longer; try a larger --timeout"
+        )
+        return ExitCode.NO_RESULT
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def remaining(args: argparse.Namespace) -> float:
+    """The planner's share of --timeout: what reading left. The planner bounds its own call
+    from here on (and reports a timeout as such), so the reading alarm is stopped."""
+    started: float | None = getattr(args, "started", None)
+    if started is None:
+        return float(args.timeout)
+    signal.setitimer(signal.ITIMER_REAL, 0)
+    return max(float(args.timeout) - (time.monotonic() - started), 0.001)

@@ -6,9 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from demoplan.cli.common import ExitCode, err, with_planner
+from demoplan.cli.common import ExitCode, err, remaining, with_planner
 from demoplan.files import write_atomically
-from demoplan.induction import POLICIES, Demonstration, learn_domain
+from demoplan.induction import POLICIES, Demonstration, LearnedDomain, learn_domain
 from demoplan.planning import Outcome, Planner, plan
 from demoplan.world.cell import cell_vocabulary
 from demoplan.world.task import Domain
@@ -41,14 +41,19 @@ def cmd_learn(args: argparse.Namespace) -> int:
     for note in learned.notes if args.verbose else ():
         print(f"  note: {note}")
     if not learned.domain.operators:
-        err(f"nothing learned: no action was seen succeeding ({', '.join(learned.unlearned)})")
+        err(f"nothing learned: {_not_learned(learned)}")
         return ExitCode.NO_RESULT
     write_atomically(Path(args.output), domain_to_pddl(learned.domain))
     names = ", ".join(op.name for op in learned.domain.operators)
     print(f"learned {len(learned.domain.operators)} action(s) ({names}) -> {args.output}")
     if learned.unlearned:
-        print(f"not learned (never seen succeeding): {', '.join(learned.unlearned)}")
+        print(f"not learned: {_not_learned(learned)}")
     return ExitCode.OK
+
+
+def _not_learned(learned: LearnedDomain) -> str:
+    """Each action left out, and why: "moveObject: no demonstration shows it succeeding"."""
+    return "; ".join(f"{name}: {learned.reasons.get(name, '?')}" for name in learned.unlearned)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -58,7 +63,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     task = read_task(args.domain, args.problem, cell_vocabulary())
 
     def run(planner: Planner) -> int:
-        result = plan(task, planner, optimal=args.optimal, timeout=args.timeout)
+        result = plan(task, planner, optimal=args.optimal, timeout=remaining(args))
         if args.verbose and result.log:
             err(result.log.rstrip())
         if result.outcome is Outcome.TIMEOUT:
@@ -88,7 +93,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
     task = read_task(args.domain, args.problem, cell_vocabulary())
 
     def run(planner: Planner) -> int:
-        result = plan(task, planner, timeout=args.timeout)
+        result = plan(task, planner, timeout=remaining(args))
         if result.solved:
             assert result.plan is not None
             print(f"There is a plan of {len(result.plan)} step(s); nothing to explain.")
