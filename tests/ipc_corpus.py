@@ -27,6 +27,8 @@ from demoplan.world import Atom, Domain, GroundAction, Literal, Problem, State, 
 
 DATA = Path(__file__).parent / "data" / "ipc"
 DOMAINS = ("blocksworld", "gripper", "hanoi", "logistics", "cell")
+#: Domains whose steps may bind one object to two parameters of the same type.
+SHARED_OBJECT_DOMAINS = ("elevators", "tpp", "childsnack")
 
 
 def domain_path(name: str) -> Path:
@@ -223,12 +225,79 @@ def cell_problem(rng: random.Random, index: int = 1, zones: int = 4, blocks: int
     )
 
 
+def elevators_problem(
+    rng: random.Random, index: int = 1, floors: int = 4, passengers: int = 3
+) -> Problem:
+    """Floors n0..n(k) double as passenger counts, as in the IPC's elevators domain."""
+    counts = [f"n{i}" for i in range(floors)]
+    people = [f"p{i}" for i in range(passengers)]
+    init: set[tuple[str, ...]] = {("lift-at", "e0", rng.choice(counts)), ("passengers", "e0", "n0")}
+    init |= {("next", a, b) for a, b in itertools.pairwise(counts)}
+    init |= {("above", a, b) for i, a in enumerate(counts) for b in counts[i + 1 :]}
+    init |= {("can-hold", "e0", n) for n in counts[1:3]}
+    start = {p: rng.choice(counts) for p in people}
+    init |= {("passenger-at", p, f) for p, f in start.items()}
+    goal = {p: rng.choice([f for f in counts if f != start[p]]) for p in people}
+    return Problem(
+        f"elevators-{index}",
+        "elevators",
+        {"e0": "elevator", **dict.fromkeys(people, "passenger"), **dict.fromkeys(counts, "count")},
+        _atoms(*init),
+        tuple(pos("passenger-at", p, f) for p, f in sorted(goal.items())),
+    )
+
+
+def tpp_problem(rng: random.Random, index: int = 1, goods: int = 2, levels: int = 3) -> Problem:
+    """Stock levels l0..l(k): one level often fills two parameters of a step."""
+    names = [f"l{i}" for i in range(levels)]
+    items = [f"g{i}" for i in range(goods)]
+    init: set[tuple[str, ...]] = {("at", "truck0", "depot0")}
+    init |= {("next", b, a) for a, b in itertools.pairwise(names)}
+    init |= {("connected", "depot0", "market0"), ("connected", "market0", "depot0")}
+    for g in items:
+        init |= {
+            ("on-sale", g, "market0", rng.choice(names[1:])),
+            ("ready-to-load", g, "market0", "l0"),
+        }
+        init |= {("loaded", g, "truck0", "l0"), ("stored", g, "l0")}
+    return Problem(
+        f"tpp-{index}",
+        "tpp",
+        {"truck0": "truck", "depot0": "depot", "market0": "market",
+         **dict.fromkeys(items, "goods"), **dict.fromkeys(names, "level")},
+        _atoms(*init),
+        tuple(pos("stored", g, "l1") for g in items),
+    )  # fmt: skip
+
+
+def childsnack_problem(rng: random.Random, index: int = 1, children: int = 2) -> Problem:
+    kids = [f"child{i}" for i in range(children)]
+    places = ["kitchen", "table1", "table2"]
+    init: set[tuple[str, ...]] = {("kitchen", "kitchen"), ("at", "tray0", "kitchen")}
+    for i, kid in enumerate(kids):
+        init |= {("at-kitchen-bread", f"bread{i}"), ("at-kitchen-content", f"content{i}")}
+        init |= {("no-sandwich", f"sandw{i}"), ("waiting", kid, rng.choice(places[1:]))}
+    objects = {"tray0": "tray", **dict.fromkeys(places, "place"), **dict.fromkeys(kids, "child")}
+    for i in range(children):
+        objects |= {f"bread{i}": "bread", f"content{i}": "content", f"sandw{i}": "sandwich"}
+    return Problem(
+        f"childsnack-{index}",
+        "childsnack",
+        objects,
+        _atoms(*init),
+        tuple(pos("served", kid) for kid in kids),
+    )
+
+
 GENERATORS: dict[str, Callable[..., Problem]] = {
     "blocksworld": blocksworld_problem,
     "gripper": gripper_problem,
     "hanoi": hanoi_problem,
     "logistics": logistics_problem,
     "cell": cell_problem,
+    "elevators": elevators_problem,
+    "tpp": tpp_problem,
+    "childsnack": childsnack_problem,
 }
 
 
@@ -312,14 +381,16 @@ def walks(
     *,
     failures: float = 0.0,
     first_index: int = 1,
+    distinct: bool = True,
     **size: int,
 ) -> list[Walk]:
-    """Random walks on fresh random problems of a corpus domain, under the true domain."""
+    """Random walks on fresh random problems of a corpus domain, under the true domain; with
+    `distinct` false, steps may bind one object to several parameters."""
     domain = true_domain(name)
     out = []
     for i in range(first_index, first_index + problems):
         task = Task(domain, random_problem(name, rng, i, **size))
-        out.append(random_walk(task, rng, steps, failures=failures))
+        out.append(random_walk(task, rng, steps, failures=failures, distinct=distinct))
     return out
 
 

@@ -404,3 +404,61 @@ def test_problems_are_written_for_the_skeleton_too() -> None:
         assert problem_to_pddl(problem, corpus.true_domain(name)) == problem_to_pddl(
             problem, corpus.skeleton(name)
         )
+
+
+# --- one object in two roles ------------------------------------------------------------------
+
+
+def _shared_walks(name: str, seed: int, problems: int, steps: int) -> list[corpus.Walk]:
+    return corpus.walks(name, random.Random(seed), problems, steps, distinct=False)
+
+
+@pytest.mark.parametrize("name", corpus.SHARED_OBJECT_DOMAINS)
+def test_one_object_in_two_roles_never_makes_the_model_believe_a_false_fact(name: str) -> None:
+    """Steps that bind one object to two parameters (a floor that is also a count) change a
+    fact that lifts onto both: the learned model may miss an effect it cannot tell apart, but
+    wherever it applies it never predicts a fact the true domain does not make true."""
+    skeleton = corpus.skeleton(name)
+    held_out = [t for w in _shared_walks(name, 99, 3, 60) for t in w.transitions if t.succeeded]
+    shared = 0
+    for seed in range(6):
+        walks = _shared_walks(name, seed, 1, 40)
+        demos = [d for w in walks for d in corpus.demonstrations(w, skeleton)]
+        shared += sum(len({o for _, o in d.roles}) < len(d.roles) for d in demos)
+        learned = learn_domain(skeleton, demos, Policy.CONSERVATIVE).domain
+        task = Task(learned, walks[0].task.problem)
+        names = {op.name for op in learned.operators}
+        for op in learned.operators:
+            true = corpus.true_domain(name).operator(op.name)
+            for extra in op.add - true.add:
+                # Only a lifting the preconditions make ground like a true add effect.
+                assert any(_equal_under(extra, a, op.preconditions) for a in true.add), extra
+        for t in held_out:
+            if t.action.name not in names:
+                continue
+            ground = learned.operator(t.action.name).ground(t.action.args)
+            if ground.applicable(t.pre):
+                assert ground.apply(t.pre) <= t.post, (seed, t.action, ground.apply(t.pre) - t.post)
+        assert task.domain is learned
+    assert shared > 20  # the walks do bind one object to two parameters
+
+
+def _equal_under(a: object, b: object, pre: frozenset[Literal]) -> bool:
+    from demoplan.world import Atom
+
+    assert isinstance(a, Atom) and isinstance(b, Atom)
+    if a.predicate != b.predicate:
+        return False
+    pairs = [(x, y) for x, y in zip(a.args, b.args, strict=True) if x != y]
+    return all(pos("=", *sorted(pair)) in pre for pair in pairs)
+
+
+@pytest.mark.parametrize("name", corpus.SHARED_OBJECT_DOMAINS)
+def test_with_enough_steps_one_object_in_two_roles_learns_the_true_effects(name: str) -> None:
+    skeleton, truth = corpus.skeleton(name), corpus.true_domain(name)
+    demos = [d for w in _shared_walks(name, 0, 10, 60) for d in corpus.demonstrations(w, skeleton)]
+    learned = learn_domain(skeleton, demos, Policy.CONSERVATIVE).domain
+    assert sorted(op.name for op in learned.operators) == sorted(op.name for op in truth.operators)
+    for op in learned.operators:
+        true = truth.operator(op.name)
+        assert (op.add, op.delete) == (true.add, true.delete), op.name

@@ -19,7 +19,7 @@ action failed.
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from types import MappingProxyType
@@ -111,8 +111,15 @@ def learn_operator(
     notes: list[str] = []
 
     preconditions = _preconditions(table, policy, focus, negative_preconditions)
-    add = frozenset(a for a, e in table.items() if e.always_added and _about(a, focus))
+    rivals = _rivals(atoms, bindings)
+    candidates = {a for a, e in table.items() if e.always_added and _about(a, focus)}
+    add = _unambiguous(candidates, _added(successes, bindings), rivals, preconditions)
     delete = _deletes(table, add, successes, bindings, focus)
+    # Where the demonstrations cannot tell two deletes apart, both are kept: a model that
+    # forgets a delete believes a fact that is gone, which is what safety forbids.
+    delete = _unambiguous(
+        delete, _removed(successes, bindings), rivals, preconditions, keep_undecided=True
+    )
     operator = Operator(action, tuple(op_params), frozenset(preconditions), add, delete)
 
     notes += _unexplained_changes(operator, successes, bindings, focus)
@@ -219,6 +226,91 @@ def _deletes(
         if consistent:
             deletes.add(atom)
     return frozenset(deletes)
+
+
+#: For each demonstration, the other candidate atoms that ground to the same fact as an atom.
+Rivals = list[dict[Atom, frozenset[Atom]]]
+Changed = Callable[[int, Atom], bool]
+
+
+def _rivals(atoms: Sequence[Atom], bindings: Sequence[Mapping[str, str]]) -> Rivals:
+    """Where a demonstration binds one object to two parameters, atoms over those parameters
+    ground to the same fact: a change of that fact is evidence for each of them alike."""
+    out: Rivals = []
+    for binding in bindings:
+        by_fact: dict[Atom, list[Atom]] = {}
+        for atom in atoms:
+            if atom.predicate != EQUALITY:
+                by_fact.setdefault(atom.substitute(binding), []).append(atom)
+        out.append(
+            {
+                a: frozenset(group) - {a}
+                for group in by_fact.values()
+                if len(group) > 1
+                for a in group
+            }
+        )
+    return out
+
+
+def _added(demos: Sequence[Demonstration], bindings: Sequence[Mapping[str, str]]) -> Changed:
+    def added(k: int, atom: Atom) -> bool:
+        fact = atom.substitute(bindings[k])
+        return fact in demos[k].post and fact not in demos[k].pre
+
+    return added
+
+
+def _removed(demos: Sequence[Demonstration], bindings: Sequence[Mapping[str, str]]) -> Changed:
+    def removed(k: int, atom: Atom) -> bool:
+        fact = atom.substitute(bindings[k])
+        return fact in demos[k].pre and fact not in demos[k].post
+
+    return removed
+
+
+def _unambiguous(
+    effects: Collection[Atom],
+    changed: Changed,
+    rivals: Rivals,
+    preconditions: Collection[Literal],
+    keep_undecided: bool = False,
+) -> frozenset[Atom]:
+    """The effects that the demonstrations attribute to them, not to a rival lifting.
+
+    An effect seen changing where no other candidate grounds to the same fact is kept. One seen
+    changing only where a rival candidate shares its fact is dropped when a rival is seen
+    changing on its own (that lifting explains it: an effect that never happens would be learned
+    otherwise). When no lifting is told apart anywhere, an add effect is kept only if the
+    preconditions make it ground like every rival (`?x = ?y`), so the model never applies where
+    they differ; with `keep_undecided` (deletes) it is kept. Rivals the demonstrations already
+    rule out (not candidates) explain nothing."""
+    demos = range(len(rivals))
+    candidates = set(effects)
+    clean = {a for a in candidates if any(changed(k, a) and a not in rivals[k] for k in demos)}
+    kept = set(clean)
+    for atom in candidates - clean:
+        # Rivals that other demonstrations rule out as effects explain nothing.
+        others = {
+            r for k in demos if changed(k, atom) for r in rivals[k].get(atom, ()) if r in candidates
+        }
+        if others & clean:
+            continue
+        if keep_undecided or all(_forced_equal(atom, o, preconditions) for o in others):
+            kept.add(atom)
+    return frozenset(kept)
+
+
+def _forced_equal(a: Atom, b: Atom, preconditions: Collection[Literal]) -> bool:
+    """Whether the preconditions make two atoms of the same predicate ground alike."""
+    for x, y in zip(a.args, b.args, strict=True):
+        if x == y:
+            continue
+        if not (is_variable(x) and is_variable(y)):
+            return False
+        if Literal(Atom(EQUALITY, tuple(sorted((x, y)))), True) not in preconditions:
+            return False
+    return True
 
 
 def _unexplained_changes(

@@ -1,0 +1,17 @@
+; Elevators-like skeleton: the vocabulary and each action's parameters, nothing else.
+(define (domain elevators)
+  (:requirements :strips :typing)
+  (:types elevator passenger count - object)
+  (:predicates
+    (above ?f1 - count ?f2 - count)
+    (lift-at ?l - elevator ?f - count)
+    (passenger-at ?p - passenger ?f - count)
+    (boarded ?p - passenger ?l - elevator)
+    (passengers ?l - elevator ?n - count)
+    (next ?n1 - count ?n2 - count)
+    (can-hold ?l - elevator ?n - count))
+  (:action move-up :parameters (?l - elevator ?f1 - count ?f2 - count))
+  (:action move-down :parameters (?l - elevator ?f1 - count ?f2 - count))
+  (:action board :parameters (?p - passenger ?l - elevator ?f - count ?n1 - count ?n2 - count))
+  (:action leave :parameters (?p - passenger ?l - elevator ?f - count ?n1 - count ?n2 - count))
+)

@@ -1,0 +1,17 @@
+; TPP-like skeleton: the vocabulary and each action's parameters, nothing else.
+(define (domain tpp)
+  (:requirements :strips :typing)
+  (:types place level goods truck - object market depot - place)
+  (:predicates
+    (loaded ?g - goods ?t - truck ?l - level)
+    (ready-to-load ?g - goods ?m - market ?l - level)
+    (stored ?g - goods ?l - level)
+    (on-sale ?g - goods ?m - market ?l - level)
+    (next ?l1 - level ?l2 - level)
+    (at ?t - truck ?p - place)
+    (connected ?from - place ?to - place))
+  (:action drive :parameters (?t - truck ?from - place ?to - place))
+  (:action buy :parameters (?t - truck ?g - goods ?m - market ?l1 - level ?l2 - level ?l3 - level ?l4 - level))
+  (:action load :parameters (?g - goods ?t - truck ?m - market ?l1 - level ?l2 - level ?l3 - level ?l4 - level))
+  (:action unload :parameters (?t - truck ?d - depot ?g - goods ?l1 - level ?l2 - level ?l3 - level ?l4 - level))
+)
