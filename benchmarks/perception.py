@@ -1,14 +1,25 @@
-"""Camera perception against the simulator's truth, and the simulation's speed.
+"""Camera perception against the simulator's truth, under image conditions, with blocks close
+together and with the arm in view; and the simulation's speed.
 
-    .venv/bin/python benchmarks/perception.py [--scenes 500] [--layouts 5] [--moves 6]
+    .venv/bin/python benchmarks/perception.py [--scenes 500] [--close 200] [--arm 200]
 
-* Randomised scenes: several zone layouts (3–6 zones each), and per layout scenes of 1–6 blocks
-  of distinct colours (6 in the palette), on random zones, some stacked up to three high.
-  Each scene is perceived from the camera (RGB + depth, 320×240) and from the simulator's block
-  poses; accuracy is over every candidate ground atom of the vocabulary (at, on, empty, clear,
-  held, colour) for the scene's objects.
-* Time per frame: rendering (RGB and depth) and image processing, medians.
-* Real-time factor with IK and control running: scripted pick-and-place moves.
+* Nominal scenes: several random zone layouts (3–6 zones), and per layout scenes of 1–6 blocks of
+  distinct colours on random zones, placed up to 2 cm off centre and turned up to ±45°, some
+  stacked up to three high; the arm parked.
+* Image conditions: every nominal frame is read again through a camera that corrupts it —
+  RGB noise σ 10 and 25, depth noise σ 5 and 10 mm, brightness ×0.3, ×0.6 and ×1.4, hue ±10°.
+  The perceiver gets the corrupted frame from `Camera.read()`, as from a worse camera.
+* Blocks close together: layouts of small zones (5.5 cm) in rows along the camera's axis, across
+  it and in grids, touching (neighbouring blocks 1 cm apart) or 1 cm apart (blocks 2 cm apart),
+  with stacks up to three high.
+* Arm in view: nominal scenes with the arm hovering over the table between the camera and a
+  block (suction off), some frames taken while it moves.
+
+The truth is computed here from the simulator's block poses (positions and orientations), the
+zones and the table, by code that shares nothing with the perceiver. Every candidate ground atom
+of the vocabulary over the scene's objects is graded: right (the percept says what the truth
+says), wrong (it says the opposite) or unknown (the percept does not decide it; unknown is not
+right). A false "empty" or a false "clear" is a wrong atom asserting `empty(z)` or `clear(b)`.
 
 Results go to docs/benchmarks.md, between `<!-- perception:start -->` and `<!-- perception:end -->`.
 """
@@ -21,18 +32,28 @@ import platform
 import statistics
 import sys
 import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import cv2
 import numpy as np
 
-from demoplan.perception import PosePerceiver, scene_objects, to_percept
+from demoplan.perception import CameraPerceiver, Frame, Percept
+from demoplan.robots import MotionFailed, UnreachableTarget
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import COLOURS, Block, Camera, Scene, Table, Zone, load_scene
 from demoplan.scene.model import REACHABLE_X, REACHABLE_Y, reachable
 from demoplan.world import cell_vocabulary
+from demoplan.world.model import Atom
 
 ROOT = Path(__file__).resolve().parents[1]
 START, END = "<!-- perception:start -->", "<!-- perception:end -->"
+#: How far (m) a block's bottom may be from its support's top and still rest on it.
+RESTING = 0.008
+
+
+# -- scenes -----------------------------------------------------------------------------------
 
 
 def random_layout(rng: np.random.Generator, cameras: tuple[Camera, ...], table: Table) -> Scene:
@@ -50,86 +71,411 @@ def random_layout(rng: np.random.Generator, cameras: tuple[Camera, ...], table: 
     return Scene(zones=tuple(zones), table=table, cameras=cameras)
 
 
-def random_blocks(rng: np.random.Generator, layout: Scene) -> tuple[Block, ...]:
-    count = int(rng.integers(1, 7))
+def close_layout(
+    rng: np.random.Generator, cameras: tuple[Camera, ...], table: Table, gap: float
+) -> Scene:
+    """Small zones side by side, `gap` apart: a row along the camera's axis (x), a row across
+    it (y), or a grid of 2×2, 2×3 or 3×2."""
+    size = 0.055
+    pitch = size + gap
+    shape = [(int(rng.integers(3, 6)), 1), (1, int(rng.integers(3, 6))), (2, 2), (2, 3), (3, 2)]
+    rows, cols = shape[int(rng.integers(len(shape)))]
+    while True:
+        x0 = rng.uniform(REACHABLE_X[0], REACHABLE_X[1] - (rows - 1) * pitch)
+        y0 = rng.uniform(REACHABLE_Y[0], REACHABLE_Y[1] - (cols - 1) * pitch)
+        centres = [
+            (round(x0 + i * pitch, 4), round(y0 + j * pitch, 4))
+            for i in range(rows)
+            for j in range(cols)
+        ]
+        if all(reachable(x, y) and table.contains(x, y, size / 2) for x, y in centres):
+            break
+    zones = tuple(Zone("ABCDEFGHIJ"[k], x, y, size) for k, (x, y) in enumerate(centres))
+    return Scene(zones=zones, table=table, cameras=cameras)
+
+
+def random_blocks(
+    rng: np.random.Generator,
+    layout: Scene,
+    offset: float = 0.02,
+    turn: float = 45.0,
+    stacking: float = 0.35,
+    fewest: int = 1,
+) -> tuple[Block, ...]:
+    """`fewest`–6 blocks of distinct colours on random zones, each up to `offset` off its zone's
+    centre (8 mm, or `offset` if less, off the block below) and turned up to ±`turn` degrees;
+    with probability `stacking` a block goes on top of another (stacks up to three)."""
+    count = int(rng.integers(fewest, 7))
     colours = list(rng.permutation(list(COLOURS))[:count])
     blocks: list[Block] = []
     free_zones = [z.name for z in layout.zones]
     rng.shuffle(free_zones)
     heights: dict[str, int] = {}
+    on_block = min(offset, 0.008)
     for colour in colours:
         tops = [
             b for b in blocks if not any(o.on == b.name for o in blocks) and heights[b.name] < 3
         ]
-        yaw = float(rng.uniform(-45, 45))
-        if free_zones and (not tops or rng.random() > 0.35):
-            # Placed by hand: up to 2 cm off the zone's centre, turned at random.
-            offset = (float(rng.uniform(-0.02, 0.02)), float(rng.uniform(-0.02, 0.02)))
-            blocks.append(Block(str(colour), zone=free_zones.pop(), offset=offset, yaw=yaw))
+        yaw = float(rng.uniform(-turn, turn))
+        if free_zones and (not tops or rng.random() > stacking):
+            shift = (float(rng.uniform(-offset, offset)), float(rng.uniform(-offset, offset)))
+            blocks.append(Block(str(colour), zone=free_zones.pop(), offset=shift, yaw=yaw))
             heights[f"{colour}_block"] = 1
         elif tops:
             below = tops[int(rng.integers(len(tops)))]
-            offset = (float(rng.uniform(-0.008, 0.008)), float(rng.uniform(-0.008, 0.008)))
-            blocks.append(Block(str(colour), on=below.name, offset=offset, yaw=yaw))
+            shift = (
+                float(rng.uniform(-on_block, on_block)),
+                float(rng.uniform(-on_block, on_block)),
+            )
+            blocks.append(Block(str(colour), on=below.name, offset=shift, yaw=yaw))
             heights[f"{colour}_block"] = heights[below.name] + 1
     return tuple(blocks)
 
 
-def candidate_atoms(scene: Scene) -> int:
-    objects = scene_objects(scene)
-    return len(list(cell_vocabulary().atoms_over(objects)))
+def hover_arm(cell: SimulatedCell, scene: Scene, rng: np.random.Generator) -> bool:
+    """Bring the cup over the table between the camera and one of the blocks (suction off), at
+    a random height above the tallest stack; sometimes the frame is taken mid-move. Returns
+    whether the arm got there (False: the arm could not reach, and stays where it stopped)."""
+    poses = cell.block_poses()
+    table = scene.table.height
+    tops = {b.name: poses[b.name][0][2] + b.size / 2 for b in scene.blocks}
+    ceiling = max([table, *tops.values()])
+    if scene.blocks:
+        name = scene.blocks[int(rng.integers(len(scene.blocks)))].name
+        x, y, top = poses[name][0][0], poses[name][0][1], tops[name]
+    else:
+        zone = scene.zones[int(rng.integers(len(scene.zones)))]
+        x, y, top = zone.x, zone.y, table
+    height = max(top + rng.uniform(0.03, 0.20), ceiling + 0.04)
+    # The camera looks down at about 55°: a point 0.7 h towards it, h higher, is on the ray.
+    forward = 0.7 * (height - top) + rng.uniform(-0.03, 0.04)
+    target = np.array([x + forward, y + rng.uniform(-0.04, 0.04), height])
+    target = np.clip(target, cell.workspace.low, cell.workspace.high)
+    try:
+        cell.move_ee(target, 0.4)
+        if rng.random() < 0.3:  # on its way elsewhere when the camera reads
+            onward = target + [rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), 0.0]
+            cell.set_ee_target(np.clip(onward, cell.workspace.low, cell.workspace.high))
+            cell.advance(float(rng.uniform(0.05, 0.3)))
+    except (UnreachableTarget, MotionFailed):
+        return False
+    return True
+
+
+# -- the truth, from the simulator's poses ----------------------------------------------------
+
+
+def true_state(scene: Scene, poses: dict[str, tuple[np.ndarray, np.ndarray]]) -> frozenset[Atom]:
+    """The atoms that hold, from where the blocks are: a block rests on the table when its
+    bottom is at the table's height, on another block when its bottom is at that block's top and
+    their footprints overlap; a block resting on the table with its centre inside a zone's square
+    is at that zone; a zone is empty when no block is at it; a resting block is clear when none
+    rests on it; a block that rests on nothing is held."""
+    table = scene.table.height
+    size = {b.name: b.size for b in scene.blocks}
+    centre = {name: poses[name][0] for name in size}
+    bottom = {name: centre[name][2] - size[name] / 2 for name in size}
+    support: dict[str, str] = {}  # block -> "table" or the block under it
+    for name in sorted(size, key=lambda n: bottom[n]):
+        if abs(bottom[name] - table) < RESTING:
+            support[name] = "table"
+            continue
+        under = [
+            other
+            for other in support
+            if other != name
+            and abs(bottom[name] - (centre[other][2] + size[other] / 2)) < RESTING
+            and np.hypot(*(centre[name][:2] - centre[other][:2])) < size[name]
+        ]
+        if under:
+            support[name] = min(under, key=lambda o: np.hypot(*(centre[name][:2] - centre[o][:2])))
+    atoms = {Atom(b.colour, (b.name,)) for b in scene.blocks}
+    occupied = set()
+    for name in size:
+        below = support.get(name)
+        if below is None:
+            atoms.add(Atom("held", (name,)))
+            continue
+        if name not in support.values():
+            atoms.add(Atom("clear", (name,)))
+        if below != "table":
+            atoms.add(Atom("on", (name, below)))
+            continue
+        x, y = centre[name][:2]
+        for zone in scene.zones:
+            if abs(x - zone.x) <= zone.size / 2 and abs(y - zone.y) <= zone.size / 2:
+                atoms.add(Atom("at", (name, zone.name)))
+                occupied.add(zone.name)
+    atoms |= {Atom("empty", (z.name,)) for z in scene.zones if z.name not in occupied}
+    return frozenset(atoms)
+
+
+def specified_state(scene: Scene) -> frozenset[Atom]:
+    """The atoms of the scene as specified (where each block was put), to notice blocks the
+    physics moved (a stack that slid, a block the arm pushed)."""
+    atoms = {Atom(b.colour, (b.name,)) for b in scene.blocks}
+    supports = {b.on for b in scene.blocks if b.on}
+    for b in scene.blocks:
+        atoms.add(Atom("on", (b.name, b.on)) if b.on else Atom("at", (b.name, str(b.zone))))
+        if b.name not in supports:
+            atoms.add(Atom("clear", (b.name,)))
+    used = {b.zone for b in scene.blocks}
+    return frozenset(atoms | {Atom("empty", (z.name,)) for z in scene.zones if z.name not in used})
+
+
+def candidates(scene: Scene) -> list[Atom]:
+    objects = {**{b.name: "block" for b in scene.blocks}, **{z.name: "zone" for z in scene.zones}}
+    return list(cell_vocabulary().atoms_over(objects))
+
+
+# -- image conditions -------------------------------------------------------------------------
+
+Corrupt = Callable[[Frame, np.random.Generator], Frame]
+
+
+def rgb_noise(sigma: float) -> Corrupt:
+    def corrupt(frame: Frame, rng: np.random.Generator) -> Frame:
+        noisy = frame.rgb + rng.normal(0.0, sigma, frame.rgb.shape)
+        return replace(frame, rgb=np.clip(np.round(noisy), 0, 255).astype(np.uint8))
+
+    return corrupt
+
+
+def depth_noise(sigma: float) -> Corrupt:
+    def corrupt(frame: Frame, rng: np.random.Generator) -> Frame:
+        valid = np.isfinite(frame.depth) & (frame.depth > 0)
+        noise = rng.normal(0.0, sigma, frame.depth.shape)
+        depth = np.where(valid, frame.depth + noise, frame.depth).astype(np.float32)
+        return replace(frame, depth=depth)
+
+    return corrupt
+
+
+def brightness(factor: float) -> Corrupt:
+    def corrupt(frame: Frame, rng: np.random.Generator) -> Frame:
+        scaled = np.clip(np.round(frame.rgb * factor), 0, 255).astype(np.uint8)
+        return replace(frame, rgb=scaled)
+
+    return corrupt
+
+
+def hue_shift(degrees: float) -> Corrupt:
+    def corrupt(frame: Frame, rng: np.random.Generator) -> Frame:
+        hsv = cv2.cvtColor(frame.rgb.astype(np.float32) / 255, cv2.COLOR_RGB2HSV)
+        hsv[..., 0] = (hsv[..., 0] + degrees) % 360  # float HSV: hue in degrees
+        rgb = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB) * 255
+        return replace(frame, rgb=np.clip(np.round(rgb), 0, 255).astype(np.uint8))
+
+    return corrupt
+
+
+IMAGE_CONDITIONS: dict[str, Corrupt | None] = {
+    "nominal": None,
+    "RGB noise σ 10": rgb_noise(10),
+    "RGB noise σ 25": rgb_noise(25),
+    "depth noise σ 5 mm": depth_noise(0.005),
+    "depth noise σ 10 mm": depth_noise(0.010),
+    "brightness ×0.3": brightness(0.3),
+    "brightness ×0.6": brightness(0.6),
+    "brightness ×1.4": brightness(1.4),
+    "hue +10°": hue_shift(10),
+    "hue −10°": hue_shift(-10),
+}
+CLOSE = {"blocks 1 cm apart (zones touching)": 0.0005, "blocks 2 cm apart (zones 1 cm apart)": 0.01}
+ARM = "arm in view"
+
+
+class ReplayCamera:
+    """A camera that gives one recorded frame, corrupted or not, to whoever reads it."""
+
+    def __init__(
+        self,
+        name: str,
+        frame: Frame,
+        corrupt: Corrupt | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        self.name = name
+        self.frame = frame
+        self.corrupt = corrupt
+        self.rng = rng or np.random.default_rng(0)
+
+    def read(self) -> Frame:
+        return self.frame if self.corrupt is None else self.corrupt(self.frame, self.rng)
+
+
+# -- grading ----------------------------------------------------------------------------------
+
+
+@dataclass
+class Tally:
+    scenes: int = 0
+    atoms: int = 0
+    right: int = 0
+    wrong: int = 0
+    unknown: int = 0
+    false_empty: int = 0
+    false_clear: int = 0
+    exact: int = 0
+    unseen: int = 0
+    blocks: int = 0
+    moved: int = 0
+    examples: list[str] = field(default_factory=list)
+
+    def add(
+        self, percept: Percept, truth: frozenset[Atom], atoms: Iterable[Atom], scene: Scene
+    ) -> None:
+        wrong: list[Atom] = []
+        unknown = 0
+        total = 0
+        for atom in atoms:
+            total += 1
+            seen = percept.holds(atom)
+            if seen is None:
+                unknown += 1
+            elif seen != (atom in truth):
+                wrong.append(atom)
+        self.scenes += 1
+        self.atoms += total
+        self.unknown += unknown
+        self.wrong += len(wrong)
+        self.right += total - unknown - len(wrong)
+        self.false_empty += sum(a.predicate == "empty" and a not in truth for a in wrong)
+        self.false_clear += sum(a.predicate == "clear" and a not in truth for a in wrong)
+        self.exact += not wrong and not unknown
+        self.unseen += len(percept.unseen)
+        self.blocks += len(scene.blocks)
+        if wrong and len(self.examples) < 4:
+            said = ", ".join(f"{'' if a in percept.state else 'not '}{a}" for a in sorted(wrong))
+            where = [(b.name, b.zone or b.on) for b in scene.blocks]
+            self.examples.append(f"blocks {where}: said {said}")
+
+    @property
+    def accuracy(self) -> float:
+        return self.right / self.atoms if self.atoms else 1.0
+
+
+def perceive(
+    scene: Scene, frame: Frame, corrupt: Corrupt | None, rng: np.random.Generator
+) -> tuple[Percept, float]:
+    """The camera perceiver's percept of a (corrupted) frame, and the seconds it took."""
+    perceiver = CameraPerceiver(ReplayCamera(scene.perception_camera, frame, corrupt, rng), scene)
+    started = time.perf_counter()
+    _, percept = perceiver.look()
+    return percept, time.perf_counter() - started
+
+
+# -- the run ----------------------------------------------------------------------------------
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenes", type=int, default=500)
+    parser.add_argument(
+        "--scenes", type=int, default=500, help="nominal scenes (and per image condition)"
+    )
     parser.add_argument("--layouts", type=int, default=5)
+    parser.add_argument("--close", type=int, default=200, help="scenes per close-blocks condition")
+    parser.add_argument("--arm", type=int, default=200, help="scenes with the arm in view")
     parser.add_argument("--moves", type=int, default=6, help="pick-and-place moves for the RTF")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--output", type=Path, default=ROOT / "docs" / "benchmarks.md")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     paper = load_scene()
-    per_layout = [args.scenes // args.layouts] * args.layouts
-    per_layout[-1] += args.scenes - sum(per_layout)
-
-    atoms_total = atoms_wrong = exact = scenes = 0
+    tallies: dict[str, Tally] = {}
     renders: list[float] = []
     processing: list[float] = []
-    failures: list[str] = []
-    for index, count in enumerate(per_layout):
-        layout = random_layout(rng, paper.cameras, paper.table)
-        with SimulatedCell(layout) as cell:
-            truth = PosePerceiver(cell)
-            for _ in range(count):
-                scene = layout.with_blocks(*random_blocks(rng, layout))
+    noise = {name: np.random.default_rng([args.seed, i]) for i, name in enumerate(IMAGE_CONDITIONS)}
+
+    for layout in split(args.scenes, args.layouts):
+        scene_layout = random_layout(rng, paper.cameras, paper.table)
+        with SimulatedCell(scene_layout) as cell:
+            for _ in range(layout):
+                scene = scene_layout.with_blocks(*random_blocks(rng, scene_layout))
                 cell.reset(scene)
-                camera = cell.camera_perceiver()
                 started = time.perf_counter()
                 frame = cell.frame(scene.perception_camera)
-                rendered = time.perf_counter()
-                seen = to_percept(camera.read(frame), scene).state
-                processed = time.perf_counter()
-                renders.append(rendered - started)
-                processing.append(processed - rendered)
-                expected = truth.percept().state
-                wrong = len(seen ^ expected)
-                atoms_total += candidate_atoms(scene)
-                atoms_wrong += wrong
-                exact += wrong == 0
-                scenes += 1
-                if wrong and len(failures) < 10:
-                    failures.append(
-                        f"layout {index}, blocks {[(b.name, b.zone or b.on) for b in scene.blocks]}: "
-                        f"missed {sorted(map(str, expected - seen))}, extra {sorted(map(str, seen - expected))}"
-                    )
-        print(f"layout {index}: {count} scenes, {atoms_wrong} wrong atoms so far", flush=True)
+                renders.append(time.perf_counter() - started)
+                truth = true_state(scene, cell.block_poses())
+                atoms = candidates(scene)
+                for name, corrupt in IMAGE_CONDITIONS.items():
+                    percept, took = perceive(scene, frame, corrupt, noise[name])
+                    if corrupt is None:
+                        processing.append(took)
+                    tally = tallies.setdefault(name, Tally())
+                    tally.moved += truth != specified_state(scene)
+                    tally.add(percept, truth, atoms, scene)
+        progress(tallies)
+
+    for name, gap in CLOSE.items():
+        for layout in split(args.close, max(1, args.close // 10)):
+            scene_layout = close_layout(rng, paper.cameras, paper.table, gap)
+            with SimulatedCell(scene_layout) as cell:
+                for _ in range(layout):
+                    blocks = random_blocks(rng, scene_layout, 0.0015, 3.0, 0.5, fewest=2)
+                    scene = scene_layout.with_blocks(*blocks)
+                    cell.reset(scene)
+                    frame = cell.frame(scene.perception_camera)
+                    truth = true_state(scene, cell.block_poses())
+                    percept, _ = perceive(scene, frame, None, rng)
+                    tally = tallies.setdefault(name, Tally())
+                    tally.moved += truth != specified_state(scene)
+                    tally.add(percept, truth, candidates(scene), scene)
+        progress(tallies)
+
+    stuck = 0
+    for layout in split(args.arm, max(1, args.arm // 20)):
+        scene_layout = random_layout(rng, paper.cameras, paper.table)
+        with SimulatedCell(scene_layout) as cell:
+            for _ in range(layout):
+                scene = scene_layout.with_blocks(*random_blocks(rng, scene_layout))
+                cell.reset(scene)
+                stuck += not hover_arm(cell, scene, rng)
+                frame = cell.frame(scene.perception_camera)
+                truth = true_state(scene, cell.block_poses())
+                percept, _ = perceive(scene, frame, None, rng)
+                tally = tallies.setdefault(ARM, Tally())
+                tally.moved += truth != specified_state(scene)
+                tally.add(percept, truth, candidates(scene), scene)
+    progress(tallies)
 
     rtf, physics, ik = real_time_factor(paper, args.moves)
-    accuracy = 1 - atoms_wrong / atoms_total
+    section = report(args, tallies, renders, processing, stuck, (rtf, physics, ik))
+    write_section(args.output, section)
+    print(section)
+    return 0
+
+
+def split(total: int, parts: int) -> list[int]:
+    sizes = [total // parts] * parts
+    sizes[-1] += total - sum(sizes)
+    return sizes
+
+
+def progress(tallies: dict[str, Tally]) -> None:
+    line = "; ".join(
+        f"{name}: {t.scenes} scenes, {t.wrong} wrong, {t.unknown} unknown"
+        for name, t in tallies.items()
+    )
+    print(line, flush=True)
+
+
+def report(
+    args: argparse.Namespace,
+    tallies: dict[str, Tally],
+    renders: list[float],
+    processing: list[float],
+    stuck: int,
+    speed: tuple[float, float, float],
+) -> str:
+    rtf, physics, ik = speed
     render_ms = statistics.median(renders) * 1000
     process_ms = statistics.median(processing) * 1000
     frame_ms = statistics.median(np.add(renders, processing)) * 1000
+    nominal = tallies["nominal"]
+    others = [t for name, t in tallies.items() if name != "nominal"]
+    worst = min(t.accuracy for t in others) if others else 1.0
+    false_facts = sum(t.false_empty + t.false_clear for t in tallies.values())
     lines = [
         START,
         "## Perception and simulation",
@@ -137,41 +483,71 @@ def main() -> int:
         f"- Date (UTC): {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC",
         f"- Command: `{' '.join([Path(sys.executable).name, *sys.argv])}`",
         f"- Machine: {platform.platform()}; {cpu()}; Python {platform.python_version()}",
-        f"- Scenes: {scenes} over {args.layouts} random zone layouts (3–6 zones), 1–6 blocks of "
-        f"distinct colours among {len(COLOURS)}, some stacked up to three high, each placed up to "
-        f"2 cm off its zone's centre (8 mm off the block below) and turned up to ±45°; "
-        f"seed {args.seed}",
+        f"- Nominal scenes: {args.scenes} over {args.layouts} random zone layouts (3–6 zones of "
+        f"10 cm), 1–6 blocks of distinct colours among {len(COLOURS)}, some stacked up to three "
+        "high, each placed up to 2 cm off its zone's centre (8 mm off the block below) and turned "
+        f"up to ±45°; the same frames read under each image condition; seed {args.seed}",
+        f"- Close blocks: {args.close} scenes per row, layouts of 5.5 cm zones (rows of 3–5 along "
+        "the camera's axis or across it, grids 2×2, 2×3, 3×2), 2–6 blocks within 1.5 mm of the "
+        "zone centre and turned up to ±3°, half of them stacked",
+        f"- Arm in view: {args.arm} nominal-style scenes, the cup hovering 3–20 cm above a block "
+        "and towards the camera, above the tallest stack; 30 % of the frames taken while the arm "
+        f"moves on; {stuck} hovers stopped short where the arm could not go",
+        "",
+        "| condition | scenes | atoms | right | wrong | unknown | false empty | false clear "
+        "| scenes exact | blocks unseen |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, t in tallies.items():
+        lines.append(
+            f"| {name} | {t.scenes} | {t.atoms} | {t.accuracy * 100:.2f} % | {t.wrong} | "
+            f"{t.unknown} | {t.false_empty} | {t.false_clear} | {t.exact}/{t.scenes} | "
+            f"{t.unseen}/{t.blocks} |"
+        )
+    moved = {name: t.moved for name, t in tallies.items() if t.moved}
+    lines += [
         "",
         "| measure | result | target |",
         "|---|---:|---:|",
-        f"| predicate accuracy, camera vs simulator ({atoms_total} candidate atoms) | "
-        f"{accuracy * 100:.3f} % ({atoms_wrong} wrong) | ≥ 99.9 % |",
-        f"| scenes perceived exactly | {exact}/{scenes} | |",
         f"| ms per frame at 320×240: render RGB + depth (median) | {render_ms:.1f} | |",
-        f"| ms per frame: image processing (median) | {process_ms:.1f} | |",
+        f"| ms per frame: image processing and percept (median) | {process_ms:.1f} | |",
         f"| ms per frame: render + processing (median) | {frame_ms:.1f} | ≤ 30 |",
         f"| real-time factor, IK + control + physics ({args.moves} pick-and-place moves) | "
         f"{rtf:.1f}× | ≥ 20× |",
         f"| of its wall time: physics / IK | {physics:.0%} / {ik:.0%} | |",
         "",
-        f"Verdicts: accuracy **{'PASS' if accuracy >= 0.999 else 'FAIL'}**, frame time "
-        f"**{'PASS' if frame_ms <= 30 else 'FAIL'}**, real-time factor "
-        f"**{'PASS' if rtf >= 20 else 'FAIL'}**.",
+        "Verdicts: nominal predicates right "
+        f"**{verdict(nominal.accuracy >= 0.999)}** ({nominal.accuracy * 100:.2f} % against "
+        f"≥ 99.9 %), every condition **{verdict(worst >= 0.99)}** (lowest {worst * 100:.2f} % "
+        f"against ≥ 99 %), false empty or clear facts **{verdict(false_facts == 0)}** "
+        f"({false_facts} against 0), frame time **{verdict(frame_ms <= 30)}**, real-time factor "
+        f"**{verdict(rtf >= 20)}**.",
         "",
-        "Method: each scene is set directly in the simulator (blocks placed on zones or on "
-        "each other, then 0.2 s of physics to settle; arm parked), rendered once from the perception camera (MuJoCo offscreen, "
-        "EGL on the CPU, shadows and multisampling off), and read by the camera perceiver; the "
-        "pose perceiver gives the truth from the same simulator state. An atom is wrong when it "
-        "is in one state and not the other. Rendering is timed around MuJoCo's RGB and depth "
-        "passes; processing around back-projection, OpenCV segmentation and the state.",
+        "Method: each scene is set directly in the simulator (blocks placed on zones or on each "
+        "other, then 0.2 s of physics to settle; arm parked, or moved into view with the `Robot` "
+        "API), rendered once from the perception camera (MuJoCo offscreen, EGL on the CPU, "
+        "shadows and multisampling off), and read by the camera perceiver through a `Camera` "
+        "that replays the frame, corrupted for the image conditions (noise seeded per "
+        "condition). The truth is computed in this benchmark from the simulator's block poses "
+        "after the frame (see `true_state`), not by the perceiver's code; an unknown atom counts "
+        "as not right. Rendering is timed around MuJoCo's RGB and depth passes; processing "
+        "around everything the perceiver does with the frame up to its percept.",
     ]
-    if failures:
-        lines += ["", "Scenes perceived wrongly (first ones):", ""]
-        lines += [f"- {f}" for f in failures]
+    if moved:
+        lines.append(
+            "Scenes where the physics or the arm moved a block from where it was put (graded on "
+            "where it is): " + ", ".join(f"{name} {count}" for name, count in moved.items()) + "."
+        )
+    examples = [(name, e) for name, t in tallies.items() for e in t.examples]
+    if examples:
+        lines += ["", "Wrong atoms (first scenes per condition):", ""]
+        lines += [f"- {name}: {e}" for name, e in examples]
     lines.append(END)
-    write_section(args.output, "\n".join(lines))
-    print("\n".join(lines))
-    return 0
+    return "\n".join(lines)
+
+
+def verdict(passed: bool) -> str:
+    return "PASS" if passed else "FAIL"
 
 
 def real_time_factor(scene: Scene, moves: int) -> tuple[float, float, float]:
