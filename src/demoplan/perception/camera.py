@@ -42,11 +42,14 @@ class Frame:
     position: np.ndarray  # (3,)
     rotation: np.ndarray  # (3, 3)
 
-    def points(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """The 3D points (N, 3) in the robot frame seen at these pixels."""
+    def points(
+        self, rows: np.ndarray, cols: np.ndarray, depth: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The 3D points (N, 3) in the robot frame seen at these pixels (at `depth` instead of
+        the frame's own, when given: a smoothed depth, say)."""
         focal = self.intrinsics.focal
         h, w = self.depth.shape
-        d = self.depth[rows, cols]
+        d = self.depth[rows, cols] if depth is None else depth
         camera_frame = np.stack(
             [(cols + 0.5 - w / 2) / focal * d, -(rows + 0.5 - h / 2) / focal * d, -d], axis=-1
         )

@@ -4,16 +4,23 @@ sees the simulator itself.
 
 Camera perception, step by step:
 1. read one RGB-D frame from the perception camera;
-2. back-project every pixel through the frame's camera model (position, orientation, field of
-   view) to a point in the robot frame, and keep the points above the table top;
-3. segment block colours with OpenCV in HSV: saturated, bright pixels, each classified by the
-   nearest palette hue, cleaned by a morphological opening, largest connected part per colour;
-4. per block: top height = the high end of its points' heights, centre = median of its topmost
-   points; then `observe.to_percept` assigns levels, stacks, zones and held blocks.
+2. keep the saturated pixels whose back-projected point lies over the table and above its top;
+3. give each the nearest hue among the colours of the scene's blocks, if near enough: a blob of
+   a colour no block of the scene has is nothing the percept talks about;
+4. per colour, clean the mask (morphological opening), take its largest connected part and the
+   other parts that fit the same block;
+5. per block: depth smoothed over the block's own pixels (a median, so noise does not move its
+   points and its neighbours' depths do not leak in), then robust heights — the top is the
+   median of its uppermost points, the bottom a low percentile — the rectangle its centre must
+   be in for all its points to fit in a cube of its size, and the free space over its top;
+6. drop blocks that would fill the same space as a larger one (they cannot both be there);
+7. `observe.to_percept` assigns levels, supports and zones, and decides `empty` and `clear`
+   only where the frame's free space or the blocks accounted for show them.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Protocol
@@ -23,6 +30,7 @@ import numpy as np
 
 from demoplan.perception.camera import Camera, Frame
 from demoplan.perception.observe import Observation, Percept, to_percept
+from demoplan.perception.space import STEP, FrameSpace, FreeSpace, possible_centres
 from demoplan.scene.model import COLOURS, Scene
 
 
@@ -55,11 +63,11 @@ class PosePerceiver:
                 Observation(
                     block.name,
                     block.colour,
-                    position[0],
-                    position[1],
-                    top,
+                    float(position[0]),
+                    float(position[1]),
+                    float(top),
                     block.size,
-                    top - block.size,
+                    float(top - block.size),
                 )
             )
         return result
@@ -80,6 +88,7 @@ def _palette_hues() -> dict[str, float]:
     return hues
 
 
+#: OpenCV hues (0–180) of the palette's colours.
 PALETTE_HUES = _palette_hues()
 
 
@@ -90,13 +99,27 @@ class CameraTiming:
     frames: int = 0
 
 
+@dataclass(frozen=True)
+class _Blob:
+    colour: str
+    rows: np.ndarray
+    cols: np.ndarray
+
+
 class CameraPerceiver:
     """The state read from the perception camera's RGB and depth images."""
 
-    #: Saturation and value (0-255) a pixel needs to count as a block colour.
-    MIN_SATURATION = 110
-    MIN_VALUE = 50
+    #: Saturation (0-255) a pixel needs to count as a block colour: the table, the zones and
+    #: the grey robot stay below ~60 even at brightness ×0.3, blocks above ~200.
+    MIN_SATURATION = 100
+    #: Value (0-255) it needs: the darkest block face at brightness ×0.3 is ~28.
+    MIN_VALUE = 16
+    #: Hue distance (OpenCV units, 2°) beyond which a pixel is no colour of the scene: wider
+    #: than a hue shift of 10° plus noise, narrower than the gap between palette colours.
+    MAX_HUE_DISTANCE = 12.0
     MIN_PIXELS = 12
+    #: How far (m) a block's points may stick out of a cube of its size (depth noise).
+    FIT_TOLERANCE = 0.005
 
     def __init__(self, camera: Camera, scene: Scene) -> None:
         self.camera = camera
@@ -117,68 +140,339 @@ class CameraPerceiver:
         started = time.perf_counter()
         frame = self.camera.read()
         read = time.perf_counter()
-        observations = self.read(frame)
-        percept = to_percept(observations, self.scene)
+        space = FrameSpace(frame)
+        observations = self._observe(frame, space)
+        percept = to_percept(observations, self.scene, space)
         self.timing.render += read - started
         self.timing.process += time.perf_counter() - read
         self.timing.frames += 1
         return observations, percept
 
     def read(self, frame: Frame) -> list[Observation]:
-        """Blocks in one RGB-D frame (the work the camera perceiver does per frame)."""
-        scene = self.scene
-        rgb, depth = frame.rgb, frame.depth
-        hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
-        # Only saturated, bright pixels can be blocks; everything after works on those alone.
+        """Blocks in one RGB-D frame."""
+        return self._observe(frame, FrameSpace(frame))
+
+    def _observe(self, frame: Frame, space: FreeSpace) -> list[Observation]:
+        found: list[tuple[Observation, int]] = []
+        for blob in self._blobs(frame):
+            obs = _measure(
+                blob, frame, space, self.scene.table.height, self._size(blob.colour),
+                self.FIT_TOLERANCE,
+            )  # fmt: skip
+            if obs is not None:
+                found.append((obs, len(blob.rows)))
+        return _without_collisions(found)
+
+    def _size(self, colour: str) -> float:
+        return next(b.size for b in self.scene.blocks if b.colour == colour)
+
+    def _blobs(self, frame: Frame) -> list[_Blob]:
+        """Per colour of the scene's blocks, the pixels of the block of that colour."""
+        colours = sorted({b.colour for b in self.scene.blocks})
+        if not colours:
+            return []
+        hsv = cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2HSV)
+        depth = frame.depth
         rows, cols = np.nonzero(
-            (hsv[..., 1] >= self.MIN_SATURATION) & (hsv[..., 2] >= self.MIN_VALUE)
+            (hsv[..., 1] >= self.MIN_SATURATION)
+            & (hsv[..., 2] >= self.MIN_VALUE)
+            & np.isfinite(depth)
+            & (depth > 0)
         )
         points = frame.points(rows, cols)
-        height = points[:, 2] - scene.table.height
-        keep = _over_table(points, scene) & (height > 0.004) & (height < 0.6)
-        rows, cols, points, height = rows[keep], cols[keep], points[keep], height[keep]
+        height = points[:, 2] - self.scene.table.height
+        keep = _over_table(points, self.scene) & (height > 0.004) & (height < 0.6)
+        rows, cols = rows[keep], cols[keep]
         hue = hsv[rows, cols, 0].astype(np.float32)
-        names = list(PALETTE_HUES)
-        nearest = np.argmin(np.stack([_hue_distance(hue, PALETTE_HUES[n]) for n in names]), axis=0)
-        kernel = np.ones((3, 3), np.uint8)
-        sizes = {b.colour: b.size for b in scene.blocks}
-        index_of = np.full(depth.shape, -1, dtype=np.int64)
-        index_of[rows, cols] = np.arange(len(rows))
-        observations = []
-        for index, colour in enumerate(names):
-            mine = nearest == index
+        distance = _colour_distances(hue, frame.rgb[rows, cols], [PALETTE_HUES[c] for c in colours])
+        nearest = np.argmin(distance, axis=0)
+        close = distance.min(axis=0) <= self.MAX_HUE_DISTANCE
+        blobs = []
+        for index, colour in enumerate(colours):
+            mine = close & (nearest == index)
             if mine.sum() < self.MIN_PIXELS:
                 continue
-            mask: np.ndarray = np.zeros(depth.shape, np.uint8)
-            mask[rows[mine], cols[mine]] = 1
-            mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
-            count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-            if count < 2:
-                continue
-            largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-            if stats[largest, cv2.CC_STAT_AREA] < self.MIN_PIXELS:
-                continue
-            members = index_of[labels == largest]
-            blob, heights = points[members], height[members]
-            top = float(np.percentile(heights, 95))
-            upper = blob[heights > top - 0.008]
-            observations.append(
-                Observation(
-                    f"{colour}_block",
-                    colour,
-                    float(np.median(upper[:, 0])),
-                    float(np.median(upper[:, 1])),
-                    top,
-                    sizes.get(colour, 0.045),
-                    float(np.percentile(heights, 3)),
+            parts = _parts(rows[mine], cols[mine], self.MIN_PIXELS)
+            if parts:
+                blobs.append(self._block_of(colour, parts, frame))
+        return blobs
+
+    def _block_of(
+        self, colour: str, parts: list[tuple[np.ndarray, np.ndarray]], frame: Frame
+    ) -> _Blob:
+        """The largest part of a colour's pixels, with the other parts that fit the same block
+        (an occluder in front can cut a block in two)."""
+        size = self._size(colour)
+        rows, cols = parts[0]
+        for more_rows, more_cols in parts[1:]:
+            joined_rows = np.concatenate([rows, more_rows])
+            joined_cols = np.concatenate([cols, more_cols])
+            xy = frame.points(joined_rows, joined_cols)[:, :2]
+            if _centre_region(xy, size, self.FIT_TOLERANCE) is not None:
+                rows, cols = joined_rows, joined_cols
+        return _Blob(colour, rows, cols)
+
+
+def _parts(rows: np.ndarray, cols: np.ndarray, least: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The connected parts (8-connected, after a 3×3 opening drops specks and one-pixel
+    bridges) of a set of pixels with at least `least` pixels, largest first. Works on the
+    pixels' bounding box only."""
+    top, left = int(rows.min()) - 1, int(cols.min()) - 1
+    raw = np.zeros((int(rows.max()) - top + 2, int(cols.max()) - left + 2), np.uint8)
+    raw[rows - top, cols - left] = 1
+    mask = cv2.morphologyEx(raw, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    big = [i for i in range(1, count) if stats[i, cv2.CC_STAT_AREA] >= least]
+    if not big:
+        return []
+    r, c = np.nonzero(labels)
+    label = labels[r, c]
+    big.sort(key=lambda i: -stats[i, cv2.CC_STAT_AREA])
+    return [(r[label == i] + top, c[label == i] + left) for i in big]
+
+
+def _measure(
+    blob: _Blob, frame: Frame, space: FreeSpace, table: float, size: float, tolerance: float
+) -> Observation | None:
+    """One block's observation from its pixels, or None when they do not fit one block."""
+    depth = _smoothed_depth(frame.depth, blob.rows, blob.cols)
+    good = np.isfinite(depth)
+    if good.sum() < CameraPerceiver.MIN_PIXELS:
+        return None
+    points = frame.points(blob.rows[good], blob.cols[good], depth[good])
+    heights = points[:, 2] - table
+    # Depth noise spreads the points: allow for it, measured as what the smoothing removed.
+    jitter = 1.4826 * float(
+        np.median(np.abs(frame.depth[blob.rows[good], blob.cols[good]] - depth[good]))
+    )
+    ranked = np.sort(heights)
+    upper = heights >= ranked[int(0.9 * (len(ranked) - 1))] - 0.006
+    top = float(np.median(heights[upper]))
+    bottom = float(ranked[int(0.03 * (len(ranked) - 1))])
+    sides = points[heights < top - 0.008, :2]
+    region = _centre_region(points[:, :2], size, tolerance + jitter / 2, sides, frame.position[:2])
+    if region is None:
+        return None
+    if max(region[2], region[3]) > 0.004:
+        band = np.linspace(bottom + 0.003, max(top - 0.003, bottom + 0.003), 3)
+        region = _narrowed(region, space, table + band, size)
+    x, y, spread_x, spread_y = region
+    column = points[upper, :2].mean(axis=0)
+    ceiling = _ceiling(space, column, table + top, size)
+    return Observation(
+        f"{blob.colour}_block",
+        blob.colour,
+        x,
+        y,
+        top,
+        size,
+        bottom,
+        None if ceiling is None else ceiling - table,
+        spread_x,
+        spread_y,
+    )
+
+
+#: Offsets of a pixel's 5×5 neighbourhood.
+_NEAR = np.array([(dr, dc) for dr in range(-2, 3) for dc in range(-2, 3)])
+
+
+def _smoothed_depth(depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Each pixel's depth as the median over its 5×5 neighbours that belong to the same blob:
+    noise averages out, and no neighbouring object's depth leaks in at the silhouette."""
+    h, w = depth.shape
+    mine = np.full((h + 4, w + 4), np.nan, np.float32)
+    mine[rows + 2, cols + 2] = depth[rows, cols]
+    samples = mine[rows[:, None] + 2 + _NEAR[:, 0], cols[:, None] + 2 + _NEAR[:, 1]]
+    with np.errstate(invalid="ignore"):
+        samples[~(samples > 0)] = np.nan  # no depth, or nothing hit
+    samples.sort(axis=1)  # NaNs last
+    counts = np.isfinite(samples).sum(axis=1)
+    middle = np.maximum(counts - 1, 0) // 2
+    low = samples[np.arange(len(rows)), middle]
+    high = samples[np.arange(len(rows)), np.maximum(counts // 2, 0)]
+    result = np.where(counts % 2 == 1, low, (low + high) / 2)
+    return np.where(counts > 0, result, np.nan).astype(np.float32)
+
+
+#: Yaws tried (radians) when fitting a block's footprint; a square repeats every 90°.
+_YAWS = np.deg2rad(np.arange(0.0, 90.0, 3.0))
+
+
+def _centre_region(
+    xy: np.ndarray,
+    size: float,
+    tolerance: float,
+    sides: np.ndarray | None = None,
+    camera: np.ndarray | None = None,
+) -> tuple[float, float, float, float] | None:
+    """Where a cube of `size` holding all these points (in plan) may have its centre: the
+    middle and half-sizes of the box around every such centre, over the yaws it may have;
+    None when no yaw fits. The extreme 2 % of points on each side are ignored (noise).
+
+    `sides` are the points seen on its side faces (below its top), `camera` where the camera
+    is (x, y). A side face seen is turned towards the camera, so at the block's yaw every side
+    point lies on one of the two faces turned that way, and a face seen over some width fixes
+    the centre half a block behind it. Yaws at which they do not are dropped (unless none is
+    left: then the points alone decide)."""
+    if len(xy) < 3:
+        return None
+    c, s = np.cos(_YAWS)[:, None], np.sin(_YAWS)[:, None]
+    u_lo, u_hi = _ends(xy[:, 0] * c + xy[:, 1] * s)
+    v_lo, v_hi = _ends(-xy[:, 0] * s + xy[:, 1] * c)
+    fits = (u_hi - u_lo <= size + tolerance) & (v_hi - v_lo <= size + tolerance)
+    if not fits.any():
+        return None
+    half = size / 2 + tolerance / 2
+    ranges = [u_hi - half, u_lo + half, v_hi - half, v_lo + half]
+    if sides is not None and camera is not None and len(sides) >= 8:
+        faced = _faces(sides, camera - xy.mean(axis=0), size, max(tolerance - 0.002, 0.003))
+        if (fits & faced[0]).any():
+            fits &= faced[0]
+            for i in range(4):
+                ranges[i] = (
+                    np.maximum(ranges[i], faced[1][i])
+                    if i % 2 == 0
+                    else np.minimum(ranges[i], faced[1][i])
                 )
-            )
-        return observations
+            fits &= (ranges[0] <= ranges[1]) & (ranges[2] <= ranges[3])
+            if not fits.any():
+                return None
+    corners = []
+    for i in map(int, np.nonzero(fits)[0]):
+        for cu in (ranges[0][i], ranges[1][i]):
+            for cv in (ranges[2][i], ranges[3][i]):
+                ci, si = float(c[i, 0]), float(s[i, 0])
+                corners.append((cu * ci - cv * si, cu * si + cv * ci))
+    box = np.array(corners)
+    (x0, y0), (x1, y1) = box.min(axis=0), box.max(axis=0)
+    return float(x0 + x1) / 2, float(y0 + y1) / 2, float(x1 - x0) / 2, float(y1 - y0) / 2
 
 
-def _hue_distance(hue: np.ndarray, centre: float) -> np.ndarray:
-    difference = np.abs(hue - centre)
-    return np.minimum(difference, 180.0 - difference)  # OpenCV hue wraps at 180
+def _ends(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per row, the 2nd and 98th percentiles (the extremes, less outliers)."""
+    k = values.shape[1] // 50
+    ends = [k, values.shape[1] - 1 - k]
+    low, high = np.partition(values, ends, axis=1)[:, ends].T
+    return low, high
+
+
+def _faces(
+    sides: np.ndarray, towards: np.ndarray, size: float, tolerance: float
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Per yaw: whether the side points lie on the faces turned towards the camera, and the
+    centre's bounds (u low, u high, v low, v high, in the yaw's frame) those faces give."""
+    c, s = np.cos(_YAWS)[:, None], np.sin(_YAWS)[:, None]
+    bounds: list[np.ndarray] = []
+    on_any = np.zeros((len(_YAWS), len(sides)), bool)
+    for along, across in ((c, s), (-s, c)):  # the u axis, then the v axis
+        coordinate = sides[:, 0] * along + sides[:, 1] * across
+        other = sides[:, 0] * -across + sides[:, 1] * along
+        sign = np.where(float(towards[0]) * along + float(towards[1]) * across >= 0, 1.0, -1.0)
+        outward = coordinate * sign
+        face = _ends(outward)[1]
+        on = outward >= face[:, None] - tolerance
+        on_any |= on
+        # A face seen over some width (not the end of the neighbouring face) places the centre.
+        width = np.where(on, other, np.nan)
+        with np.errstate(invalid="ignore"):
+            spread = np.nanmax(width, axis=1) - np.nanmin(width, axis=1)
+        seen = (on.sum(axis=1) >= 5) & (spread >= 0.006)
+        behind = (face - size / 2) * sign[:, 0]
+        low = np.where(seen, behind - tolerance / 2, -np.inf)
+        high = np.where(seen, behind + tolerance / 2, np.inf)
+        bounds += [low, high]
+    return on_any.mean(axis=1) >= 0.95, bounds
+
+
+def _narrowed(
+    region: tuple[float, float, float, float], space: FreeSpace, band: np.ndarray, size: float
+) -> tuple[float, float, float, float]:
+    """The centre region less the centres that would put the block where the frame shows free
+    space at heights the block surely fills (between its lowest and highest points seen): the
+    rays that reached its visible faces passed through free space in front of them."""
+    x, y, sx, sy = region
+    area = (x - sx, x + sx, y - sy, y + sy)
+    centres = possible_centres(space, area, band, size)
+    if not len(centres):
+        return region  # the frame contradicts itself here; keep what the points alone say
+    margin = STEP / math.sqrt(2)
+    x0, y0 = np.maximum(centres.min(axis=0) - margin, (area[0], area[2]))
+    x1, y1 = np.minimum(centres.max(axis=0) + margin, (area[1], area[3]))
+    return float(x0 + x1) / 2, float(y0 + y1) / 2, float(x1 - x0) / 2, float(y1 - y0) / 2
+
+
+#: Heights (m) over a block's top at which the column above it is looked at.
+_ABOVE = np.arange(0.008, 0.0451, 0.008)
+
+
+def _ceiling(space: FreeSpace, column: np.ndarray, top: float, size: float) -> float | None:
+    """The lowest height (robot frame) from which the column over a block's top is seen free
+    all the way up to a block size higher; None when it is not."""
+    heights = top + _ABOVE * (size / 0.045)
+    points = np.column_stack([np.full((len(heights), 2), column), heights])
+    free = space.free(points)
+    if not free[-1]:
+        return None
+    lowest = len(free) - 1
+    while lowest > 0 and free[lowest - 1]:
+        lowest -= 1
+    return float(heights[lowest])
+
+
+def _without_collisions(found: list[tuple[Observation, int]]) -> list[Observation]:
+    """Two blocks cannot fill the same space: two observations that would are not both right,
+    and which one is wrong (a patch of odd colour on the other, say) cannot be told — neither
+    is kept, so both blocks count as not seen."""
+    observations = [obs for obs, _ in found]
+    return [
+        obs
+        for obs in observations
+        if not any(other is not obs and _collide(obs, other) for other in observations)
+    ]
+
+
+def _collide(a: Observation, b: Observation) -> bool:
+    near = math.hypot(a.x - b.x, a.y - b.y) < 0.6 * min(a.size, b.size)
+    a_low = a.top - a.size
+    b_low = b.top - b.size
+    shared = min(a.top, b.top) - max(a_low, b_low)
+    return near and shared > 0.5 * min(a.size, b.size)
+
+
+#: OpenCV hues of the primaries red, green and blue.
+_PRIMARY_HUES = np.array([0.0, 60.0, 120.0], np.float32)
+#: How far (OpenCV hue units) a clipped pixel's hue may be off on the side clipping cannot
+#: explain (quantisation, a slight hue shift).
+_CLIP_SLACK = 3.0
+
+
+def _colour_distances(hue: np.ndarray, rgb: np.ndarray, centres: list[float]) -> np.ndarray:
+    """The hue distance (K, N) from each pixel to each of K colours; infinite where the colour
+    cannot be the pixel's.
+
+    A pixel with one channel at 255 was clipped: its real value was higher, and its real hue
+    lies between the hue measured and that channel's primary (clipping pulls hues away from
+    it — a bright orange face reads yellowish). A colour on the other side of the measured hue
+    is not this pixel's colour, however near."""
+    clipped = rgb >= 255
+    single = clipped.sum(axis=1) == 1
+    primary = _PRIMARY_HUES[np.argmax(clipped, axis=1)]
+    towards = _signed_hue(primary, hue)
+    distances = []
+    for centre in centres:
+        offset = _signed_hue(np.float32(centre), hue)
+        beyond = (np.sign(offset) != np.sign(towards)) | (
+            np.abs(offset) > np.abs(towards) + _CLIP_SLACK
+        )
+        excluded = single & beyond & (np.abs(offset) > _CLIP_SLACK)
+        distances.append(np.where(excluded, np.inf, np.abs(offset)))
+    return np.stack(distances)
+
+
+def _signed_hue(target: np.ndarray | np.float32, hue: np.ndarray) -> np.ndarray:
+    """From `hue` to `target`, the short way round (OpenCV hue wraps at 180)."""
+    return np.asarray((target - hue + 90.0) % 180.0 - 90.0)
 
 
 def _over_table(points: np.ndarray, scene: Scene, margin: float = 0.1) -> np.ndarray:
