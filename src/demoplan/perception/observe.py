@@ -220,11 +220,11 @@ class _Judge:
         for name in names:
             if name not in self.where:
                 self.where[name] = _Where(tuple(range(1, MAX_LEVEL + 1)), None, None, seen=False)
-        for name in names:
-            self._narrow(name)
+        self.narrowed: set[str] = set()
         self._find_supports()
         for name in names:
-            self._narrow(name)
+            if self._zone_undecided(name):
+                self._narrow(name)
         for block in scene.blocks:
             for colour in COLOURS:
                 self.value[Atom(colour, (block.name,))] = colour == block.colour
@@ -284,7 +284,12 @@ class _Judge:
                     continue
                 if any(w.below == name for w in self.where.values()):
                     where.held = False  # a block stands on it: no suction cup is on its top
-                under = self._sure_support(name, level) or self._only_support(name, level)
+                under = self._sure_support(name, level)
+                if under is None:
+                    # Narrower areas may show which block is under it.
+                    for other in [name, *self._supports(name, level)]:
+                        self._narrow(other)
+                    under = self._sure_support(name, level) or self._only_support(name, level)
                 if under is not None:
                     below = self.where[under]
                     if below.seen and below.levels == (level - 1,):
@@ -346,24 +351,32 @@ class _Judge:
         above.below = lower
 
     def _narrow(self, name: str) -> None:
-        """Where a block resting on the table can have its centre, less the centres that would
-        put it where the frame shows free space, or into a block known to stand beside it."""
+        """Where a block at a known level can have its centre, less the centres that would put
+        it where the frame shows free space at that level, or into a block known to stand
+        beside it. Done once per block, and only where it decides something (it costs a look
+        at a few thousand points)."""
         where = self.where[name]
-        if where.level != 1 or where.area is None:
+        level = where.level
+        if level is None or where.area is None or name in self.narrowed:
             return
-        if all(_within(where.area, zone) is not None for zone in self.scene.zones):
-            return  # every zone already decided
+        self.narrowed.add(name)
         standing = [
             Standing(w.area, self.size)
             for other, w in self.where.items()
-            if other != name and w.level == 1 and w.area is not None
+            if other != name and w.level == level and w.area is not None
         ]
-        heights = self.table + np.array(SLICES) * self.size
+        heights = self.table + (level - 1 + np.array(SLICES)) * self.size
         centres = possible_centres(self.space, where.area, heights, self.size, standing)
         if len(centres):
             margin = STEP / math.sqrt(2)
             (x0, y0), (x1, y1) = centres.min(axis=0) - margin, centres.max(axis=0) + margin
             where.area = _intersect(where.area, (float(x0), float(x1), float(y0), float(y1)))
+
+    def _zone_undecided(self, name: str) -> bool:
+        where = self.where[name]
+        if where.level != 1 or where.area is None:
+            return False
+        return any(_within(where.area, zone) is None for zone in self.scene.zones)
 
     # -- atoms ---------------------------------------------------------------------------------
 
@@ -435,7 +448,9 @@ class _Judge:
                 self.value[atom] = False
 
     def _atoms(self, predicate: str, argument: str, position: int) -> list[Atom]:
-        return [a for a in self.value if a.predicate == predicate and a.args[position] == argument]
+        if predicate == "at":
+            return [Atom("at", (b.name, argument)) for b in self.scene.blocks]
+        return [Atom("on", (b.name, argument)) for b in self.scene.blocks]
 
     def _clear(self, name: str) -> bool | None:
         held = self.where[name].held

@@ -171,7 +171,8 @@ class CameraPerceiver:
         colours = sorted({b.colour for b in self.scene.blocks})
         if not colours:
             return []
-        hsv = cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2HSV)
+        rgb = _denoised(frame.rgb)
+        hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
         depth = frame.depth
         rows, cols = np.nonzero(
             (hsv[..., 1] >= self.MIN_SATURATION)
@@ -184,7 +185,7 @@ class CameraPerceiver:
         keep = _over_table(points, self.scene) & (height > 0.004) & (height < 0.6)
         rows, cols = rows[keep], cols[keep]
         hue = hsv[rows, cols, 0].astype(np.float32)
-        distance = _colour_distances(hue, frame.rgb[rows, cols], [PALETTE_HUES[c] for c in colours])
+        distance = _colour_distances(hue, rgb[rows, cols], [PALETTE_HUES[c] for c in colours])
         nearest = np.argmin(distance, axis=0)
         close = distance.min(axis=0) <= self.MAX_HUE_DISTANCE
         blobs = []
@@ -213,6 +214,18 @@ class CameraPerceiver:
         return _Blob(colour, rows, cols)
 
 
+def _denoised(rgb: np.ndarray) -> np.ndarray:
+    """The image, through a 5×5 median when it is noisy — noise measured as what a 3×3 median
+    takes off the grey image, robustly — so that noise does not scatter the hues of a block's
+    faces; a clean image passes unchanged, one-pixel slivers and all."""
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    residual = cv2.absdiff(grey, cv2.medianBlur(grey, 3))[::2, ::2]
+    noise = 1.4826 * float(np.median(residual))
+    if noise < 2.0:
+        return rgb
+    return np.asarray(cv2.medianBlur(rgb, 3 if noise < 8.0 else 5))
+
+
 def _parts(rows: np.ndarray, cols: np.ndarray, least: int) -> list[tuple[np.ndarray, np.ndarray]]:
     """The connected parts (8-connected, after a 3×3 opening drops specks and one-pixel
     bridges) of a set of pixels with at least `least` pixels, largest first. Works on the
@@ -229,6 +242,11 @@ def _parts(rows: np.ndarray, cols: np.ndarray, least: int) -> list[tuple[np.ndar
     label = labels[r, c]
     big.sort(key=lambda i: -stats[i, cv2.CC_STAT_AREA])
     return [(r[label == i] + top, c[label == i] + left) for i in big]
+
+
+import os
+
+NARROW = os.environ.get("NARROW", "1") == "1"
 
 
 def _measure(
@@ -249,11 +267,13 @@ def _measure(
     upper = heights >= ranked[int(0.9 * (len(ranked) - 1))] - 0.006
     top = float(np.median(heights[upper]))
     bottom = float(ranked[int(0.03 * (len(ranked) - 1))])
-    sides = points[heights < top - 0.008, :2]
-    region = _centre_region(points[:, :2], size, tolerance + jitter / 2, sides, frame.position[:2])
+    # A few hundred points are plenty to fit a footprint; fewer points only widen the region.
+    every = _thinned(points[:, :2], 240)
+    sides = _thinned(points[heights < top - 0.008, :2], 160)
+    region = _centre_region(every, size, tolerance + jitter, sides, frame.position[:2])
     if region is None:
         return None
-    if max(region[2], region[3]) > 0.004:
+    if NARROW and max(region[2], region[3]) > 0.004:
         band = np.linspace(bottom + 0.003, max(top - 0.003, bottom + 0.003), 3)
         region = _narrowed(region, space, table + band, size)
     x, y, spread_x, spread_y = region
@@ -278,14 +298,18 @@ _NEAR = np.array([(dr, dc) for dr in range(-2, 3) for dc in range(-2, 3)])
 
 
 def _smoothed_depth(depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """Each pixel's depth as the median over its 5×5 neighbours that belong to the same blob:
-    noise averages out, and no neighbouring object's depth leaks in at the silhouette."""
+    """Each pixel's depth as the median over its 5×5 neighbours that belong to the same blob,
+    taken in mirrored pairs (a neighbour counts only with its opposite one): noise averages
+    out, no neighbouring object's depth leaks in at the silhouette, and on a slanted face the
+    median stays the pixel's own depth even at the blob's edge (a one-sided neighbourhood would
+    pull it towards the inside)."""
     h, w = depth.shape
     mine = np.full((h + 4, w + 4), np.nan, np.float32)
     mine[rows + 2, cols + 2] = depth[rows, cols]
     samples = mine[rows[:, None] + 2 + _NEAR[:, 0], cols[:, None] + 2 + _NEAR[:, 1]]
     with np.errstate(invalid="ignore"):
-        samples[~(samples > 0)] = np.nan  # no depth, or nothing hit
+        usable = samples > 0  # not NaN: in the blob with a depth
+    samples[~(usable & usable[:, ::-1])] = np.nan  # _NEAR is in mirrored order
     samples.sort(axis=1)  # NaNs last
     counts = np.isfinite(samples).sum(axis=1)
     middle = np.maximum(counts - 1, 0) // 2
@@ -297,6 +321,11 @@ def _smoothed_depth(depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np
 
 #: Yaws tried (radians) when fitting a block's footprint; a square repeats every 90°.
 _YAWS = np.deg2rad(np.arange(0.0, 90.0, 3.0))
+#: Projections on the u axes (first half of the columns) and v axes (second half) of the
+#: yaws: a point's (u, v) at every yaw is `xy @ _AXES`.
+_AXES = np.concatenate(
+    [np.stack([np.cos(_YAWS), np.sin(_YAWS)]), np.stack([-np.sin(_YAWS), np.cos(_YAWS)])], axis=1
+)
 
 
 def _centre_region(
@@ -317,72 +346,74 @@ def _centre_region(
     left: then the points alone decide)."""
     if len(xy) < 3:
         return None
-    c, s = np.cos(_YAWS)[:, None], np.sin(_YAWS)[:, None]
-    u_lo, u_hi = _ends(xy[:, 0] * c + xy[:, 1] * s)
-    v_lo, v_hi = _ends(-xy[:, 0] * s + xy[:, 1] * c)
-    fits = (u_hi - u_lo <= size + tolerance) & (v_hi - v_lo <= size + tolerance)
+    count = len(_YAWS)
+    low, high = _ends(xy @ _AXES)
+    fits = (high[:count] - low[:count] <= size + tolerance) & (
+        high[count:] - low[count:] <= size + tolerance
+    )
     if not fits.any():
         return None
     half = size / 2 + tolerance / 2
-    ranges = [u_hi - half, u_lo + half, v_hi - half, v_lo + half]
+    # The centre's u (first half) and v (second half) at every yaw lie in [start, end].
+    start, end = high - half, low + half
     if sides is not None and camera is not None and len(sides) >= 8:
-        faced = _faces(sides, camera - xy.mean(axis=0), size, max(tolerance - 0.002, 0.003))
-        if (fits & faced[0]).any():
-            fits &= faced[0]
-            for i in range(4):
-                ranges[i] = (
-                    np.maximum(ranges[i], faced[1][i])
-                    if i % 2 == 0
-                    else np.minimum(ranges[i], faced[1][i])
-                )
-            fits &= (ranges[0] <= ranges[1]) & (ranges[2] <= ranges[3])
+        faced, face_start, face_end = _faces(
+            sides, camera - xy.mean(axis=0), size, max(tolerance - 0.002, 0.003)
+        )
+        if (fits & faced).any():
+            start, end = np.maximum(start, face_start), np.minimum(end, face_end)
+            fits &= faced & (start[:count] <= end[:count]) & (start[count:] <= end[count:])
             if not fits.any():
                 return None
-    corners = []
-    for i in map(int, np.nonzero(fits)[0]):
-        for cu in (ranges[0][i], ranges[1][i]):
-            for cv in (ranges[2][i], ranges[3][i]):
-                ci, si = float(c[i, 0]), float(s[i, 0])
-                corners.append((cu * ci - cv * si, cu * si + cv * ci))
-    box = np.array(corners)
-    (x0, y0), (x1, y1) = box.min(axis=0), box.max(axis=0)
-    return float(x0 + x1) / 2, float(y0 + y1) / 2, float(x1 - x0) / 2, float(y1 - y0) / 2
+    chosen = np.nonzero(fits)[0]
+    c, s = np.cos(_YAWS[chosen]), np.sin(_YAWS[chosen])
+    corners = [
+        (cu * c - cv * s, cu * s + cv * c)
+        for cu in (start[chosen], end[chosen])
+        for cv in (start[chosen + count], end[chosen + count])
+    ]
+    xs = np.concatenate([x for x, _ in corners])
+    ys = np.concatenate([y for _, y in corners])
+    x0, x1, y0, y1 = float(xs.min()), float(xs.max()), float(ys.min()), float(ys.max())
+    return (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2
+
+
+def _thinned(points: np.ndarray, most: int) -> np.ndarray:
+    """At most `most` of the points, evenly taken."""
+    step = -(-len(points) // most)
+    return points[::step] if step > 1 else points
 
 
 def _ends(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per row, the 2nd and 98th percentiles (the extremes, less outliers)."""
-    k = values.shape[1] // 50
-    ends = [k, values.shape[1] - 1 - k]
-    low, high = np.partition(values, ends, axis=1)[:, ends].T
+    """Per column, the 2nd and 98th percentiles (the extremes, less outliers)."""
+    k = len(values) // 50
+    ends = [k, len(values) - 1 - k]
+    low, high = np.partition(values, ends, axis=0)[ends]
     return low, high
 
 
 def _faces(
     sides: np.ndarray, towards: np.ndarray, size: float, tolerance: float
-) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Per yaw: whether the side points lie on the faces turned towards the camera, and the
-    centre's bounds (u low, u high, v low, v high, in the yaw's frame) those faces give."""
-    c, s = np.cos(_YAWS)[:, None], np.sin(_YAWS)[:, None]
-    bounds: list[np.ndarray] = []
-    on_any = np.zeros((len(_YAWS), len(sides)), bool)
-    for along, across in ((c, s), (-s, c)):  # the u axis, then the v axis
-        coordinate = sides[:, 0] * along + sides[:, 1] * across
-        other = sides[:, 0] * -across + sides[:, 1] * along
-        sign = np.where(float(towards[0]) * along + float(towards[1]) * across >= 0, 1.0, -1.0)
-        outward = coordinate * sign
-        face = _ends(outward)[1]
-        on = outward >= face[:, None] - tolerance
-        on_any |= on
-        # A face seen over some width (not the end of the neighbouring face) places the centre.
-        width = np.where(on, other, np.nan)
-        with np.errstate(invalid="ignore"):
-            spread = np.nanmax(width, axis=1) - np.nanmin(width, axis=1)
-        seen = (on.sum(axis=1) >= 5) & (spread >= 0.006)
-        behind = (face - size / 2) * sign[:, 0]
-        low = np.where(seen, behind - tolerance / 2, -np.inf)
-        high = np.where(seen, behind + tolerance / 2, np.inf)
-        bounds += [low, high]
-    return on_any.mean(axis=1) >= 0.95, bounds
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per yaw: whether the side points lie on the faces turned towards the camera; and the
+    bounds of the centre's u and v (as in `_centre_region`) those faces give."""
+    count = len(_YAWS)
+    projected = sides @ _AXES  # (N, 2 yaws): u at every yaw, then v
+    sign = np.where(towards @ _AXES >= 0, 1.0, -1.0)  # which way each axis faces the camera
+    outward = projected * sign
+    face = _ends(outward)[1]
+    on = outward >= face - tolerance
+    faced = (on[:, :count] | on[:, count:]).mean(axis=0) >= 0.95
+    # A face seen over some width (not just the end of the neighbouring face) places the
+    # centre half a block behind it; its width runs along the other axis.
+    across = np.concatenate([projected[:, count:], projected[:, :count]], axis=1)
+    wide = np.where(on, across, np.inf).min(axis=0)
+    far = np.where(on, across, -np.inf).max(axis=0)
+    seen = (on.sum(axis=0) >= 5) & (far - wide >= 0.006)
+    behind = (face - size / 2) * sign
+    start = np.where(seen, behind - tolerance / 2, -np.inf)
+    end = np.where(seen, behind + tolerance / 2, np.inf)
+    return faced, start, end
 
 
 def _narrowed(
