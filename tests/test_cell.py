@@ -90,7 +90,10 @@ def test_camera_perception_equals_pose_perception(
 ) -> None:
     cell.reset(scene.with_blocks(*blocks))
     cell.park()
-    assert cell.camera_perceiver().percept().state == PosePerceiver(cell).percept().state
+    percept = cell.camera_perceiver().percept()
+    # Every block in view and accounted for: nothing is left unknown.
+    assert percept.complete and not percept.unseen
+    assert percept.state == PosePerceiver(cell).percept().state
 
 
 def test_a_lifted_block_is_held_not_on_a_zone(cell: SimulatedCell, scene: Scene) -> None:

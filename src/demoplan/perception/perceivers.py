@@ -244,9 +244,7 @@ def _parts(rows: np.ndarray, cols: np.ndarray, least: int) -> list[tuple[np.ndar
     return [(r[label == i] + top, c[label == i] + left) for i in big]
 
 
-import os
 
-NARROW = os.environ.get("NARROW", "1") == "1"
 
 
 def _measure(
@@ -273,7 +271,7 @@ def _measure(
     region = _centre_region(every, size, tolerance + jitter, sides, frame.position[:2])
     if region is None:
         return None
-    if NARROW and max(region[2], region[3]) > 0.004:
+    if max(region[2], region[3]) > 0.004:
         band = np.linspace(bottom + 0.003, max(top - 0.003, bottom + 0.003), 3)
         region = _narrowed(region, space, table + band, size)
     x, y, spread_x, spread_y = region
