@@ -233,20 +233,28 @@ def test_cell_command_renders_and_reports(
     )
 
 
-def test_levels_from_heights_including_a_hidden_middle_block() -> None:
-    from demoplan.perception.observe import Observation, place
+def test_levels_from_heights_including_a_hidden_middle_block(scene: Scene) -> None:
+    from demoplan.perception.observe import Observation, to_percept
 
-    bottom = Observation("blue_block", "blue", 0.60, -0.10, 0.045, bottom=0.005)
+    bottom = Observation("blue_block", "blue", 0.60, -0.15, 0.045, bottom=0.005)
     # Only a sliver of the middle block shows: neither its top nor its bottom looks resting.
-    middle = Observation("green_block", "green", 0.62, -0.09, 0.075, bottom=0.062)
-    top = Observation("orange_block", "orange", 0.61, -0.10, 0.134, bottom=0.093)
+    middle = Observation("green_block", "green", 0.61, -0.14, 0.075, bottom=0.062)
+    top = Observation("orange_block", "orange", 0.61, -0.15, 0.134, bottom=0.093)
     lifted = Observation("red_block", "red", 0.45, -0.30, 0.16, bottom=0.115)
-    placed = {p.observation.name: (p.level, p.below) for p in place([bottom, middle, top, lifted])}
-    assert placed == {
-        "blue_block": (1, None),
-        "green_block": (2, "blue_block"),
-        "orange_block": (3, "green_block"),
-        "red_block": (None, None),
+    # Where the scene says the blocks started does not matter: only which blocks there are.
+    stack = scene.with_blocks(
+        Block("blue", zone="D"),
+        Block("green", on="blue_block"),
+        Block("orange", on="green_block"),
+        Block("red", zone="M"),
+    )
+    percept = to_percept([bottom, middle, top, lifted], stack)
+    assert percept.complete
+    assert {str(a) for a in percept.state if a.predicate in ("at", "on", "held")} == {
+        "(at blue_block D)",
+        "(on green_block blue_block)",
+        "(on orange_block green_block)",
+        "(held red_block)",
     }
 
 

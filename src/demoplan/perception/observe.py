@@ -102,55 +102,6 @@ def levels(obs: Observation, tolerance: float = LEVEL_TOLERANCE) -> tuple[int, .
 
 
 @dataclass(frozen=True)
-class Placement:
-    """Where an observed block rests: a level (1 = on the table) and the block seen under it;
-    `level` is `None` when it is in the air (`held`) or when its level is not decided
-    (`held` is `None`: it may be in the air)."""
-
-    observation: Observation
-    level: int | None
-    below: str | None
-    held: bool | None = False
-
-
-def place(
-    observations: Sequence[Observation], tolerance: float = LEVEL_TOLERANCE
-) -> list[Placement]:
-    """Each block's level from its heights, and the block seen under it."""
-    fits = {o.name: levels(o, tolerance) for o in observations}
-    placements = []
-    for obs in observations:
-        options = fits[obs.name]
-        if not options:
-            placements.append(Placement(obs, None, None, held=True))
-        elif len(options) > 1:
-            placements.append(Placement(obs, None, None, held=None))
-        elif options[0] == 1:
-            placements.append(Placement(obs, 1, None))
-        else:
-            level = options[0]
-            under = [o for o in observations if fits[o.name] == (level - 1,) and _stacked(obs, o)]
-            below = min(under, key=lambda o: _distance(obs, o)).name if under else None
-            placements.append(Placement(obs, level, below))
-    return placements
-
-
-def _stacked(upper: Observation, lower: Observation) -> bool:
-    """Whether `upper` can rest on `lower`: its centre over the lower one's top face, which
-    reaches half a diagonal from the lower centre."""
-    reach = lower.size / math.sqrt(2)
-    return (
-        upper.name != lower.name
-        and abs(upper.x - lower.x) < reach + upper.spread_x + lower.spread_x
-        and abs(upper.y - lower.y) < reach + upper.spread_y + lower.spread_y
-    )
-
-
-def _distance(a: Observation, b: Observation) -> float:
-    return math.hypot(a.x - b.x, a.y - b.y)
-
-
-@dataclass(frozen=True)
 class Percept:
     """What one look at the cell tells: the atoms seen true, the atoms it cannot decide, and the
     scene's blocks it did not see. Every other atom over the scene's objects was seen false."""
@@ -210,43 +161,52 @@ class _Judge:
     value: dict[Atom, bool | None] = field(default_factory=dict)
 
     def percept(self) -> Percept:
-        scene = self.scene
-        names = [b.name for b in scene.blocks]
-        seen = [o for o in self.observations if o.name in names]
-        self.size = scene.blocks[0].size if scene.blocks else BLOCK_SIZE
-        self.table = scene.table.height
-        for obs in seen:
-            self.where[obs.name] = self._from_observation(obs)
+        names = [b.name for b in self.scene.blocks]
+        self.size = self.scene.blocks[0].size if self.scene.blocks else BLOCK_SIZE
+        self.table = self.scene.table.height
+        self.narrowed: set[str] = set()
+        self._locate(names)
+        self._decide(names)
+        unseen = frozenset(n for n in names if not self.where[n].seen)
+        state = frozenset(a for a, v in self.value.items() if v is True)
+        unknown = frozenset(a for a, v in self.value.items() if v is None)
+        return Percept(state, unknown, unseen)
+
+    def _locate(self, names: list[str]) -> None:
+        """Where each block of the scene may be: from its observation, or anywhere."""
+        for obs in self.observations:
+            if obs.name in names:  # a name the scene does not have is no block of it
+                self.where[obs.name] = self._from_observation(obs)
         for name in names:
             if name not in self.where:
                 self.where[name] = _Where(tuple(range(1, MAX_LEVEL + 1)), None, None, seen=False)
-        self.narrowed: set[str] = set()
         self._find_supports()
         for name in names:
             if self._zone_undecided(name):
                 self._narrow(name)
-        for block in scene.blocks:
+
+    def _decide(self, names: list[str]) -> None:
+        """Every atom over the scene's objects: true, false or unknown."""
+        for block in self.scene.blocks:
             for colour in COLOURS:
                 self.value[Atom(colour, (block.name,))] = colour == block.colour
             self.value[Atom("held", (block.name,))] = self.where[block.name].held
-            for zone in scene.zones:
+            for zone in self.scene.zones:
                 self.value[Atom("at", (block.name, zone.name))] = self._at(block.name, zone)
             for other in names:
                 self.value[Atom("on", (block.name, other))] = self._on(block.name, other)
-        for zone in scene.zones:
+        for zone in self.scene.zones:
             self._look_at_zone(zone)
         for name in names:
             self._look_on_top(name)
-        for zone in scene.zones:
+        # A zone is empty when no block is at it, a block clear when none is on it: decided
+        # only when every one of those atoms is.
+        for zone in self.scene.zones:
             self.value[Atom("empty", (zone.name,))] = _none_of(
                 self.value[Atom("at", (b, zone.name))] for b in names
             )
         for name in names:
             self.value[Atom("clear", (name,))] = self._clear(name)
-        unseen = frozenset(n for n in names if not self.where[n].seen)
-        state = frozenset(a for a, v in self.value.items() if v is True)
-        unknown = frozenset(a for a, v in self.value.items() if v is None)
-        return Percept(state, unknown, unseen)
 
     # -- where each block is -----------------------------------------------------------------
 
@@ -496,10 +456,12 @@ def _grow(area: Area, margin: float) -> Area:
 
 
 def _intersect(a: Area, b: Area) -> Area:
+    """Where the centre is, given two areas it is in. Disjoint areas mean the observations
+    contradict each other: then it is somewhere in either, and nothing tighter is claimed."""
     x0, x1 = max(a[0], b[0]), min(a[1], b[1])
     y0, y1 = max(a[2], b[2]), min(a[3], b[3])
     if x0 > x1 or y0 > y1:
-        return b  # inconsistent bounds: keep the one from the block above
+        return (min(a[0], b[0]), max(a[1], b[1]), min(a[2], b[2]), max(a[3], b[3]))
     return (x0, x1, y0, y1)
 
 

@@ -104,6 +104,8 @@ class _Blob:
     colour: str
     rows: np.ndarray
     cols: np.ndarray
+    #: Found in a median-filtered image: its edge pixels may belong to what is next to it.
+    blurred: bool = False
 
 
 class CameraPerceiver:
@@ -152,7 +154,7 @@ class CameraPerceiver:
         """Blocks in one RGB-D frame."""
         return self._observe(frame, FrameSpace(frame))
 
-    def _observe(self, frame: Frame, space: FreeSpace) -> list[Observation]:
+    def _observe(self, frame: Frame, space: FrameSpace) -> list[Observation]:
         found: list[tuple[Observation, int]] = []
         for blob in self._blobs(frame):
             obs = _measure(
@@ -195,11 +197,15 @@ class CameraPerceiver:
                 continue
             parts = _parts(rows[mine], cols[mine], self.MIN_PIXELS)
             if parts:
-                blobs.append(self._block_of(colour, parts, frame))
+                blobs.append(self._block_of(colour, parts, frame, rgb is not frame.rgb))
         return blobs
 
     def _block_of(
-        self, colour: str, parts: list[tuple[np.ndarray, np.ndarray]], frame: Frame
+        self,
+        colour: str,
+        parts: list[tuple[np.ndarray, np.ndarray]],
+        frame: Frame,
+        blurred: bool,
     ) -> _Blob:
         """The largest part of a colour's pixels, with the other parts that fit the same block
         (an occluder in front can cut a block in two)."""
@@ -211,7 +217,7 @@ class CameraPerceiver:
             xy = frame.points(joined_rows, joined_cols)[:, :2]
             if _centre_region(xy, size, self.FIT_TOLERANCE) is not None:
                 rows, cols = joined_rows, joined_cols
-        return _Blob(colour, rows, cols)
+        return _Blob(colour, rows, cols, blurred)
 
 
 def _denoised(rgb: np.ndarray) -> np.ndarray:
@@ -244,14 +250,16 @@ def _parts(rows: np.ndarray, cols: np.ndarray, least: int) -> list[tuple[np.ndar
     return [(r[label == i] + top, c[label == i] + left) for i in big]
 
 
-
-
-
 def _measure(
-    blob: _Blob, frame: Frame, space: FreeSpace, table: float, size: float, tolerance: float
+    blob: _Blob, frame: Frame, space: FrameSpace, table: float, size: float, tolerance: float
 ) -> Observation | None:
     """One block's observation from its pixels, or None when they do not fit one block."""
-    depth = _smoothed_depth(frame.depth, blob.rows, blob.cols)
+    if blob.blurred or space.noise > 0.0003:
+        depth = _smoothed_depth(frame.depth, blob.rows, blob.cols)
+    else:  # a clean depth image and sharp edges: each pixel's own depth is exact
+        depth = np.where(
+            frame.depth[blob.rows, blob.cols] > 0, frame.depth[blob.rows, blob.cols], np.nan
+        )
     good = np.isfinite(depth)
     if good.sum() < CameraPerceiver.MIN_PIXELS:
         return None

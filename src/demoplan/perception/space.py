@@ -56,15 +56,22 @@ class FrameSpace:
     def __init__(self, frame: Frame) -> None:
         self.frame = frame
         self._reach: np.ndarray | None = None
+        self._noise = 0.0
         self.margin = self.MARGIN
 
     @property
     def reach(self) -> np.ndarray:
         """How far (m, along the optical axis) every pixel's ray surely went; 0 = not at all."""
         if self._reach is None:
-            self._reach, noise = _reach(self.frame, self.MIN_BRIGHTNESS)
-            self.margin = self.MARGIN + self.NOISE_MARGIN * noise
+            self._reach, self._noise = _reach(self.frame, self.MIN_BRIGHTNESS)
+            self.margin = self.MARGIN + self.NOISE_MARGIN * self._noise
         return self._reach
+
+    @property
+    def noise(self) -> float:
+        """The frame's depth noise (m): a robust deviation of the depth from its 5×5 median."""
+        _ = self.reach
+        return self._noise
 
     def free(self, points: np.ndarray) -> np.ndarray:
         points = np.asarray(points, dtype=float).reshape(-1, 3)
