@@ -3,17 +3,19 @@ simulator's truth), the other reads RGB-D frames from a `Camera`, as a real cell
 sees the simulator itself.
 
 Camera perception, step by step:
-1. read one RGB-D frame from the perception camera;
+1. read one RGB-D frame from the perception camera (a noisy image goes through a median first);
 2. keep the saturated pixels whose back-projected point lies over the table and above its top;
-3. give each the nearest hue among the colours of the scene's blocks, if near enough: a blob of
-   a colour no block of the scene has is nothing the percept talks about;
+3. give each the nearest hue among the colours of the scene's blocks, if near enough and on
+   the side clipping allows: a blob of a colour no block of the scene has is no block;
 4. per colour, clean the mask (morphological opening), take its largest connected part and the
    other parts that fit the same block;
-5. per block: depth smoothed over the block's own pixels (a median, so noise does not move its
-   points and its neighbours' depths do not leak in), then robust heights — the top is the
-   median of its uppermost points, the bottom a low percentile — the rectangle its centre must
-   be in for all its points to fit in a cube of its size, and the free space over its top;
-6. drop blocks that would fill the same space as a larger one (they cannot both be there);
+5. per block, from its points (their depth smoothed over the block's own pixels when the frame
+   is noisy): its top (the median of its uppermost points) and bottom (a low percentile); the
+   rectangle its centre must be in for its points to fit a cube of its size whose faces seen
+   are turned to the camera, less the centres the free space in front of them rules out; and
+   the free space over its top;
+6. drop any two blocks that would fill the same space (one of them is wrong, which one is not
+   known);
 7. `observe.to_percept` assigns levels, supports and zones, and decides `empty` and `clear`
    only where the frame's free space or the blocks accounted for show them.
 """
@@ -155,14 +157,14 @@ class CameraPerceiver:
         return self._observe(frame, FrameSpace(frame))
 
     def _observe(self, frame: Frame, space: FrameSpace) -> list[Observation]:
-        found: list[tuple[Observation, int]] = []
+        found = []
         for blob in self._blobs(frame):
             obs = _measure(
                 blob, frame, space, self.scene.table.height, self._size(blob.colour),
                 self.FIT_TOLERANCE,
             )  # fmt: skip
             if obs is not None:
-                found.append((obs, len(blob.rows)))
+                found.append(obs)
         return _without_collisions(found)
 
     def _size(self, colour: str) -> float:
@@ -221,9 +223,9 @@ class CameraPerceiver:
 
 
 def _denoised(rgb: np.ndarray) -> np.ndarray:
-    """The image, through a 5×5 median when it is noisy — noise measured as what a 3×3 median
-    takes off the grey image, robustly — so that noise does not scatter the hues of a block's
-    faces; a clean image passes unchanged, one-pixel slivers and all."""
+    """The image, through a median (3×3, or 5×5 when very noisy) when it is noisy — noise
+    measured as what a 3×3 median takes off the grey image, robustly — so that noise does not
+    scatter the hues of a block's faces; a clean image passes unchanged, slivers and all."""
     grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
     residual = cv2.absdiff(grey, cv2.medianBlur(grey, 3))[::2, ::2]
     noise = 1.4826 * float(np.median(residual))
@@ -254,21 +256,11 @@ def _measure(
     blob: _Blob, frame: Frame, space: FrameSpace, table: float, size: float, tolerance: float
 ) -> Observation | None:
     """One block's observation from its pixels, or None when they do not fit one block."""
-    if blob.blurred or space.noise > 0.0003:
-        depth = _smoothed_depth(frame.depth, blob.rows, blob.cols)
-    else:  # a clean depth image and sharp edges: each pixel's own depth is exact
-        depth = np.where(
-            frame.depth[blob.rows, blob.cols] > 0, frame.depth[blob.rows, blob.cols], np.nan
-        )
-    good = np.isfinite(depth)
-    if good.sum() < CameraPerceiver.MIN_PIXELS:
+    found = _block_points(blob, frame, space)
+    if found is None:
         return None
-    points = frame.points(blob.rows[good], blob.cols[good], depth[good])
+    points, jitter = found
     heights = points[:, 2] - table
-    # Depth noise spreads the points: allow for it, measured as what the smoothing removed.
-    jitter = 1.4826 * float(
-        np.median(np.abs(frame.depth[blob.rows[good], blob.cols[good]] - depth[good]))
-    )
     ranked = np.sort(heights)
     upper = heights >= ranked[int(0.9 * (len(ranked) - 1))] - 0.006
     top = float(np.median(heights[upper]))
@@ -283,6 +275,7 @@ def _measure(
         band = np.linspace(bottom + 0.003, max(top - 0.003, bottom + 0.003), 3)
         region = _narrowed(region, space, table + band, size)
     x, y, spread_x, spread_y = region
+    # The mean of points on its top face (or the top of a face) is over its footprint.
     column = points[upper, :2].mean(axis=0)
     ceiling = _ceiling(space, column, table + top, size)
     return Observation(
@@ -297,6 +290,22 @@ def _measure(
         spread_x,
         spread_y,
     )
+
+
+def _block_points(blob: _Blob, frame: Frame, space: FrameSpace) -> tuple[np.ndarray, float] | None:
+    """A blob's 3D points, and how far (m) depth noise may have moved them; None when too few
+    have a depth."""
+    raw = frame.depth[blob.rows, blob.cols]
+    if blob.blurred or space.noise > 0.0003:
+        depth = _smoothed_depth(frame.depth, blob.rows, blob.cols)
+    else:  # a clean depth image and sharp edges: each pixel's own depth is exact
+        depth = np.where(raw > 0, raw, np.nan).astype(np.float32)
+    good = np.isfinite(depth)
+    if good.sum() < CameraPerceiver.MIN_PIXELS:
+        return None
+    # What the smoothing removed is a measure of the noise left in the points.
+    jitter = 1.4826 * float(np.median(np.abs(raw[good] - depth[good])))
+    return frame.points(blob.rows[good], blob.cols[good], depth[good]), jitter
 
 
 #: Offsets of a pixel's 5×5 neighbourhood.
@@ -457,11 +466,10 @@ def _ceiling(space: FreeSpace, column: np.ndarray, top: float, size: float) -> f
     return float(heights[lowest])
 
 
-def _without_collisions(found: list[tuple[Observation, int]]) -> list[Observation]:
+def _without_collisions(observations: list[Observation]) -> list[Observation]:
     """Two blocks cannot fill the same space: two observations that would are not both right,
     and which one is wrong (a patch of odd colour on the other, say) cannot be told — neither
     is kept, so both blocks count as not seen."""
-    observations = [obs for obs, _ in found]
     return [
         obs
         for obs in observations
@@ -470,6 +478,8 @@ def _without_collisions(found: list[tuple[Observation, int]]) -> list[Observatio
 
 
 def _collide(a: Observation, b: Observation) -> bool:
+    """Whether two blocks seen would overlap: centres closer than 0.6 block, and more than half
+    a block of height in common."""
     near = math.hypot(a.x - b.x, a.y - b.y) < 0.6 * min(a.size, b.size)
     a_low = a.top - a.size
     b_low = b.top - b.size
