@@ -379,6 +379,13 @@ def main() -> int:
     parser.add_argument("--moves", type=int, default=6, help="pick-and-place moves for the RTF")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--output", type=Path, default=ROOT / "docs" / "benchmarks.md")
+    parser.add_argument(
+        "--baseline",
+        type=Path,
+        help="an earlier output of this benchmark (another version of the code): its table of "
+        "conditions is shown next to this run's",
+    )
+    parser.add_argument("--baseline-label", default="an earlier version", help="what it ran on")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     paper = load_scene()
@@ -538,12 +545,40 @@ def report(
             "Scenes where the physics or the arm moved a block from where it was put (graded on "
             "where it is): " + ", ".join(f"{name} {count}" for name, count in moved.items()) + "."
         )
+    if args.baseline is not None:
+        lines += [
+            "",
+            f"The same benchmark on {args.baseline_label} ({_dated(args.baseline)}), before "
+            "this perception:",
+            "",
+            *_condition_table(args.baseline),
+        ]
     examples = [(name, e) for name, t in tallies.items() for e in t.examples]
     if examples:
         lines += ["", "Wrong atoms (first scenes per condition):", ""]
         lines += [f"- {name}: {e}" for name, e in examples]
     lines.append(END)
     return "\n".join(lines)
+
+
+def _condition_table(path: Path) -> list[str]:
+    """The table of conditions in an earlier output of this benchmark."""
+    lines = path.read_text().split(START, 1)[-1].splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("| condition"))
+    table = []
+    for line in lines[first:]:
+        if not line.startswith("|"):
+            break
+        table.append(line)
+    return table
+
+
+def _dated(path: Path) -> str:
+    """The date line of an earlier output of this benchmark."""
+    for line in path.read_text().split(START, 1)[-1].splitlines():
+        if line.startswith("- Date (UTC): "):
+            return line.removeprefix("- Date (UTC): ")
+    return "date unknown"
 
 
 def verdict(passed: bool) -> str:

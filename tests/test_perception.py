@@ -158,6 +158,23 @@ def test_a_bright_orange_block_is_no_yellow_phantom(
     assert {a.args[0] for a in alone_percept.state} <= {"orange_block", "A", "D", "M"}
 
 
+def test_a_block_of_a_colour_the_scene_lacks_is_no_block_of_the_scene(
+    cell: SimulatedCell, scene: Scene
+) -> None:
+    shown = scene.with_blocks(Block("red", zone="D"), Block("yellow", zone="A"))
+    cell.reset(shown)
+    # The scene the perceiver is told about has the red block only.
+    told = scene.with_blocks(Block("red", zone="D"))
+    percept = perceive(told, cell.frame(told.perception_camera))
+    assert {a for atom in percept.state | percept.unknown for a in atom.args} <= {
+        "red_block",
+        "A",
+        "D",
+        "M",
+    }
+    assert percept.complete and "(at red_block D)" in facts(percept)
+
+
 @pytest.mark.parametrize(
     "blank",
     [
