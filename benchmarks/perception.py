@@ -318,6 +318,8 @@ class Tally:
     false_clear: int = 0
     exact: int = 0
     unseen: int = 0
+    #: Unknown atoms naming a block the perceiver did not see.
+    about_unseen: int = 0
     blocks: int = 0
     moved: int = 0
     examples: list[str] = field(default_factory=list)
@@ -344,6 +346,9 @@ class Tally:
         self.false_clear += sum(a.predicate == "clear" and a not in truth for a in wrong)
         self.exact += not wrong and not unknown
         self.unseen += len(percept.unseen)
+        self.about_unseen += sum(
+            any(arg in percept.unseen for arg in a.args) for a in percept.unknown
+        )
         self.blocks += len(scene.blocks)
         if wrong and len(self.examples) < 4:
             said = ", ".join(f"{'' if a in percept.state else 'not '}{a}" for a in sorted(wrong))
@@ -480,9 +485,13 @@ def report(
     process_ms = statistics.median(processing) * 1000
     frame_ms = statistics.median(np.add(renders, processing)) * 1000
     nominal = tallies["nominal"]
-    others = [t for name, t in tallies.items() if name != "nominal"]
-    worst = min(t.accuracy for t in others) if others else 1.0
+    below = [
+        f"{name} {t.accuracy * 100:.2f} %"
+        for name, t in tallies.items()
+        if name != "nominal" and t.accuracy < 0.99
+    ]
     false_facts = sum(t.false_empty + t.false_clear for t in tallies.values())
+    wrong = sum(t.wrong for t in tallies.values())
     lines = [
         START,
         "## Perception and simulation",
@@ -501,14 +510,15 @@ def report(
         "and towards the camera, above the tallest stack; 30 % of the frames taken while the arm "
         f"moves on; {stuck} hovers stopped short where the arm could not go",
         "",
-        "| condition | scenes | atoms | right | wrong | unknown | false empty | false clear "
-        "| scenes exact | blocks unseen |",
+        "| condition | scenes | atoms | right | wrong | unknown (about blocks not seen) "
+        "| false empty | false clear | scenes exact | blocks not seen |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name, t in tallies.items():
         lines.append(
             f"| {name} | {t.scenes} | {t.atoms} | {t.accuracy * 100:.2f} % | {t.wrong} | "
-            f"{t.unknown} | {t.false_empty} | {t.false_clear} | {t.exact}/{t.scenes} | "
+            f"{t.unknown} ({t.about_unseen}) | {t.false_empty} | {t.false_clear} | "
+            f"{t.exact}/{t.scenes} | "
             f"{t.unseen}/{t.blocks} |"
         )
     moved = {name: t.moved for name, t in tallies.items() if t.moved}
@@ -525,10 +535,11 @@ def report(
         "",
         "Verdicts: nominal predicates right "
         f"**{verdict(nominal.accuracy >= 0.999)}** ({nominal.accuracy * 100:.2f} % against "
-        f"≥ 99.9 %), every condition **{verdict(worst >= 0.99)}** (lowest {worst * 100:.2f} % "
-        f"against ≥ 99 %), false empty or clear facts **{verdict(false_facts == 0)}** "
-        f"({false_facts} against 0), frame time **{verdict(frame_ms <= 30)}**, real-time factor "
-        f"**{verdict(rtf >= 20)}**.",
+        f"≥ 99.9 %), every condition ≥ 99 % **{verdict(not below)}** "
+        f"({'below: ' + '; '.join(below) if below else 'all of them'}), false empty or clear "
+        f"facts **{verdict(false_facts == 0)}** ({false_facts} against 0; wrong atoms of any "
+        f"kind, all conditions: {wrong}), frame time **{verdict(frame_ms <= 30)}**, real-time "
+        f"factor **{verdict(rtf >= 20)}**.",
         "",
         "Method: each scene is set directly in the simulator (blocks placed on zones or on each "
         "other, then 0.2 s of physics to settle; arm parked, or moved into view with the `Robot` "

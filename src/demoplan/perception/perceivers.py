@@ -121,6 +121,8 @@ class CameraPerceiver:
     #: Hue distance (OpenCV units, 2°) beyond which a pixel is no colour of the scene: wider
     #: than a hue shift of 10° plus noise, narrower than the gap between palette colours.
     MAX_HUE_DISTANCE = 12.0
+    #: How much nearer (OpenCV hue units) a pixel's hue must be to one colour than to any other.
+    HUE_MARGIN = 2.0
     MIN_PIXELS = 12
     #: How far (m) a block's points may stick out of a cube of its size (depth noise).
     FIT_TOLERANCE = 0.005
@@ -191,7 +193,13 @@ class CameraPerceiver:
         hue = hsv[rows, cols, 0].astype(np.float32)
         distance = _colour_distances(hue, rgb[rows, cols], [PALETTE_HUES[c] for c in colours])
         nearest = np.argmin(distance, axis=0)
-        close = distance.min(axis=0) <= self.MAX_HUE_DISTANCE
+        ranked = np.sort(distance, axis=0)
+        close = ranked[0] <= self.MAX_HUE_DISTANCE
+        if len(colours) > 1:
+            # A hue about as near one colour as another says neither: such a pixel of one
+            # block would pass for a pixel of its neighbour.
+            with np.errstate(invalid="ignore"):
+                close &= ranked[1] - ranked[0] >= self.HUE_MARGIN
         blobs = []
         for index, colour in enumerate(colours):
             mine = close & (nearest == index)
@@ -223,15 +231,15 @@ class CameraPerceiver:
 
 
 def _denoised(rgb: np.ndarray) -> np.ndarray:
-    """The image, through a median (3×3, or 5×5 when very noisy) when it is noisy — noise
-    measured as what a 3×3 median takes off the grey image, robustly — so that noise does not
-    scatter the hues of a block's faces; a clean image passes unchanged, slivers and all."""
+    """The image, through a 5×5 median when it is very noisy — noise measured as what a 3×3
+    median takes off the grey image, robustly (RGB noise σ 25 reads ~12, σ 10 ~6) — so that
+    noise does not scatter the hues of a block's faces. Otherwise it passes unchanged: a median
+    would also wipe out the slivers of blocks seen between others."""
     grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
     residual = cv2.absdiff(grey, cv2.medianBlur(grey, 3))[::2, ::2]
-    noise = 1.4826 * float(np.median(residual))
-    if noise < 2.0:
-        return rgb
-    return np.asarray(cv2.medianBlur(rgb, 3 if noise < 8.0 else 5))
+    if 1.4826 * float(np.median(residual)) < 8.0:
+        return rgb  # clean, or noisy enough to scatter a hue by a few units only
+    return np.asarray(cv2.medianBlur(rgb, 5))
 
 
 def _parts(rows: np.ndarray, cols: np.ndarray, least: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -262,9 +270,13 @@ def _measure(
     points, jitter = found
     heights = points[:, 2] - table
     ranked = np.sort(heights)
+    low, high = ranked[len(ranked) // 50], ranked[len(ranked) - 1 - len(ranked) // 50]
+    if high - low > size + tolerance + jitter:
+        return None  # taller than a block: pixels of another one are mixed in
     upper = heights >= ranked[int(0.9 * (len(ranked) - 1))] - 0.006
     top = float(np.median(heights[upper]))
-    bottom = float(ranked[int(0.03 * (len(ranked) - 1))])
+    # Low, not lowest: a few pixels of a block below with a near hue must not lower it.
+    bottom = float(ranked[int(0.1 * (len(ranked) - 1))])
     # A few hundred points are plenty to fit a footprint; fewer points only widen the region.
     every = _thinned(points[:, :2], 240)
     sides = _thinned(points[heights < top - 0.008, :2], 160)
