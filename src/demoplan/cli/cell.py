@@ -53,6 +53,11 @@ def cmd_cell(args: argparse.Namespace) -> int:
     say(f"the camera sees: {'; '.join(sentence(a, objects, vocabulary) for a in facts)}")
     if percept.unseen:
         say(f"the camera cannot see: {', '.join(sorted(percept.unseen))}")
+    undecided = [a for a in sorted(percept.unknown) if a.predicate in ("at", "on", "empty")]
+    if undecided:
+        say(
+            f"the camera cannot tell: {'; '.join(sentence(a, objects, vocabulary) for a in undecided)}"
+        )
     return ExitCode.OK
 
 

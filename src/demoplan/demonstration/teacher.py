@@ -131,9 +131,10 @@ def _complete_look(eyes: Eyes, when: str) -> tuple[list[Observation], Percept]:
     """A look at the scene in which every block was seen: a demonstration is evidence only
     when the world before and after it is known."""
     observations, percept = eyes.look()
-    if percept.unseen:
+    if not percept.complete:
+        hidden = ", ".join(sorted(percept.unseen)) or "the whole scene"
         raise RobotError(
-            f"the camera cannot see {', '.join(sorted(percept.unseen))} {when} the "
-            "demonstration; clear the view (park the arm, move what hides it) and demonstrate again"
+            f"the camera cannot see {hidden} clearly {when} the demonstration; clear the view "
+            "(park the arm, move what hides it) and demonstrate again"
         )
     return observations, percept

@@ -17,7 +17,7 @@ import numpy as np
 
 from demoplan.demonstration import Recorder, Teleoperator, demonstrate_move, segment
 from demoplan.demonstration.recording import Recording, recording_from
-from demoplan.errors import DemoplanError
+from demoplan.errors import DemoplanError, RobotError
 from demoplan.execution.result import Performed, StepFailure
 from demoplan.execution.world import FrameListener, Taught, move_of
 from demoplan.perception.camera import Frame
@@ -161,10 +161,11 @@ class CellWorld:
         if self._recorder is not None:
             raise DemoplanError("a demonstration is already being recorded; stop it first")
         looked = self.cell.camera_perceiver().look()
-        if looked[1].unseen:
-            raise DemoplanError(
-                f"the camera cannot see {', '.join(sorted(looked[1].unseen))}: move the arm out "
-                "of the view before you start demonstrating"
+        if not looked[1].complete:
+            hidden = ", ".join(sorted(looked[1].unseen)) or "the whole scene"
+            raise RobotError(
+                f"the camera cannot see {hidden} clearly: move the arm out of the view before "
+                "you start demonstrating"
             )
         self._recording_before = looked
         self._recorder = Recorder()
@@ -185,10 +186,11 @@ class CellWorld:
         self.cell.set_suction(False)
         self.cell.park()
         after_blocks, after = self.cell.camera_perceiver().look()
-        if after.unseen:
-            raise DemoplanError(
-                f"the camera cannot see {', '.join(sorted(after.unseen))} after the "
-                "demonstration; nothing was learned"
+        if not after.complete:
+            hidden = ", ".join(sorted(after.unseen)) or "the whole scene"
+            raise RobotError(
+                f"the camera cannot see {hidden} clearly after the demonstration; nothing was "
+                "learned"
             )
         recording = recording_from(
             recorder, before.state, after.state, before_blocks, after_blocks, self.scene.zones,

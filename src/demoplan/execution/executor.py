@@ -114,6 +114,10 @@ class Run:
         percept = self.world.observe()
         seen, unknown = percept.state, percept.unknown
         if _known(seen, unknown) != _known(self.expected, unknown):
+            if not percept.complete:
+                # A plan from a partial view would treat what is unseen as false.
+                self._cannot_see(percept.unknown, percept, f"before step {self.index + 1}")
+                return None
             changes = self._changes(self.expected, seen, unknown)
             self.executor.say(f"    The scene changed: {changes}. Replanning from what I see.")
             self.result.messages.append(f"scene changed before step {self.index + 1}: {changes}")
@@ -127,7 +131,7 @@ class Run:
         step = self.steps[0]
         ground = self.task.ground_action(*step)
         if _blind(step, ground.pos | ground.neg, percept):
-            self._cannot_see(step, ground.pos | ground.neg, percept, before=True)
+            self._cannot_see(ground.pos | ground.neg, percept, f"before {_text(step)}", step)
             return None
         self.steps.pop(0)
         return self._perform(step, seen)
@@ -161,7 +165,7 @@ class Run:
             return record
         effects = ground.add | ground.delete
         if _blind(step, effects, after):
-            self._cannot_see(step, effects, after, before=False)
+            self._cannot_see(effects, after, f"after {_text(step)}", step)
             return record
         if not ground.effects_hold(after.state):
             self.result.diagnosis = diagnose(
@@ -173,6 +177,9 @@ class Run:
             return record
         predicted_known = _known(record.predicted, after.unknown)
         if _known(after.state, after.unknown) != predicted_known:
+            if not after.complete:
+                self._cannot_see(after.unknown, after, f"after {_text(step)}", step)
+                return record
             side = self._changes(record.predicted, after.state, after.unknown)
             say(f"    Also changed, not predicted: {side}.")
             self.result.messages.append(f"after {record.text}: not predicted: {side}")
@@ -215,19 +222,19 @@ class Run:
     def _finish_at_goal(self, percept: Percept) -> None:
         goal_atoms = frozenset(lit.atom for lit in self.task.problem.goal)
         if _blind(None, goal_atoms, percept):
-            self._cannot_see(None, goal_atoms, percept, before=False)
+            self._cannot_see(goal_atoms, percept, "at the end")
             return
         reached = self.task.goal_reached(percept.state)
         self._finish(Outcome.SUCCESS if reached else Outcome.GOAL_NOT_REACHED, percept.state)
 
     def _cannot_see(
-        self, step: Step | None, needed: frozenset[Atom], percept: Percept, before: bool
+        self, needed: frozenset[Atom], percept: Percept, when: str, step: Step | None = None
     ) -> None:
+        """Stop: what the run needs now is not observed (`when` says at which moment)."""
         vocab, objects = self.task.domain.vocabulary, self.task.objects
         hidden = sorted(o for o in (step[1] if step else ()) if o in percept.unseen)
+        hidden = hidden or sorted(percept.unseen)
         undecided = sorted(a for a in needed if a in percept.unknown)
-        side = "before" if before else "after"
-        when = "at the end" if step is None else f"{side} {_text(step)}"
         if hidden:
             what = f"I cannot see {', '.join(o.replace('_', ' ') for o in hidden)} {when}"
         else:

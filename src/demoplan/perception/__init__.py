@@ -1,4 +1,5 @@
-"""From the work cell to symbolic states: poses or camera frames → percepts.
+"""From the work cell to symbolic states: poses or camera frames → percepts that say what is
+true, what is false, and what was not seen.
 
 The perceivers (OpenCV) load on first use, so that code needing only the values — observations,
 percepts — does not pay for the image libraries.
@@ -8,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 from demoplan.perception.camera import Camera, Frame, Intrinsics
 from demoplan.perception.observe import Observation, Percept, scene_objects, to_percept
+from demoplan.perception.space import FrameSpace, FreeSpace, NothingSeen
 
 if TYPE_CHECKING:
     from demoplan.perception.perceivers import CameraPerceiver, Perceiver, PosePerceiver
@@ -16,7 +18,10 @@ __all__ = [
     "Camera",
     "CameraPerceiver",
     "Frame",
+    "FrameSpace",
+    "FreeSpace",
     "Intrinsics",
+    "NothingSeen",
     "Observation",
     "Perceiver",
     "Percept",
