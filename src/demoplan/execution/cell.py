@@ -20,8 +20,9 @@ from demoplan.demonstration.recording import Recording, recording_from
 from demoplan.errors import DemoplanError, RobotError
 from demoplan.execution.result import Performed, StepFailure
 from demoplan.execution.world import FrameListener, Taught, move_of
-from demoplan.perception.camera import Frame
+from demoplan.perception.camera import Camera, Frame
 from demoplan.perception.observe import Observation, Percept
+from demoplan.perception.perceivers import CameraPerceiver
 from demoplan.planning.base import Step
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene.model import Scene
@@ -30,6 +31,7 @@ from demoplan.world.task import Task
 
 _FAILURES = {
     Failure.GRASP: StepFailure.GRASP,
+    Failure.GRASP_LOST: StepFailure.GRASP_LOST,
     Failure.COLLISION: StepFailure.COLLISION,
     Failure.IK: StepFailure.UNREACHABLE,
     Failure.PERCEPTION: StepFailure.NOT_SEEN,
@@ -45,6 +47,8 @@ class CellWorld:
         self.on_frame: FrameListener | None = None
         self.progress = progress or (lambda _: None)
         self._cell: SimulatedCell | None = None
+        #: What the world sees through: the cell's perception camera (or a real camera's driver).
+        self.camera: Camera | None = None
         self._seen: dict[str, Observation] = {}
         self._recorder: Recorder | None = None
         self._recording_before: tuple[list[Observation], Percept] | None = None
@@ -55,12 +59,14 @@ class CellWorld:
         if self._cell is None:
             self.progress("building the work cell (MuJoCo physics, Baxter arm, camera)")
             self._cell = SimulatedCell(self.scene).connect()
+            self.camera = self._cell.camera(self.scene.perception_camera)
         return self
 
     def close(self) -> None:
         if self._cell is not None:
             self._cell.close()
             self._cell = None
+            self.camera = None
 
     def __enter__(self) -> CellWorld:
         return self.connect()
@@ -91,9 +97,14 @@ class CellWorld:
     # -- seeing and acting ---------------------------------------------------------------
 
     def observe(self) -> Percept:
-        observations, percept = self.cell.camera_perceiver().look()
+        observations, percept = self._perceiver().look()
         self._seen = {o.name: o for o in observations}
         return percept
+
+    def _perceiver(self) -> CameraPerceiver:
+        cell = self.cell
+        camera = self.camera or cell.camera(self.scene.perception_camera)
+        return CameraPerceiver(camera, self.scene)
 
     def perform(self, step: Step, task: Task) -> Performed:
         """The step's taught motion, aimed at where the camera last saw things."""
@@ -143,7 +154,7 @@ class CellWorld:
                 f"{', '.join(z.name for z in self.scene.zones)}"
             )
         recording = demonstrate_move(
-            self.cell, self.cell.camera_perceiver(), self.scene, block, target, seed=seed
+            self.cell, self._perceiver(), self.scene, block, target, seed=seed
         )
         self.picture("after the demonstration")
         return self._taught(recording)
@@ -160,7 +171,7 @@ class CellWorld:
         """From now on the arm's motion is recorded (50 Hz) with the scene seen first."""
         if self._recorder is not None:
             raise DemoplanError("a demonstration is already being recorded; stop it first")
-        looked = self.cell.camera_perceiver().look()
+        looked = self._perceiver().look()
         if not looked[1].complete:
             hidden = ", ".join(sorted(looked[1].unseen)) or "the whole scene"
             raise RobotError(
@@ -185,7 +196,7 @@ class CellWorld:
         self._recorder = self._recording_before = None
         self.cell.set_suction(False)
         self.cell.park()
-        after_blocks, after = self.cell.camera_perceiver().look()
+        after_blocks, after = self._perceiver().look()
         if not after.complete:
             hidden = ", ".join(sorted(after.unseen)) or "the whole scene"
             raise RobotError(
@@ -203,13 +214,20 @@ class CellWorld:
         skill = learn_move_skill(recording, self.scene.table.height, source="demonstration")
         return Taught(demo, recording.to_bytes(), skill)
 
+    def place_unknown_object(self, zone: str) -> str:
+        """A person sets an object the scene does not list down on a zone; returns what it is."""
+        where = self.scene.zone(zone)
+        placed = self.cell.put_stranger(where.x, where.y)
+        self.picture(f"a person put something unknown on zone {zone}")
+        return placed
+
     def place_by_hand(self, block: str, target: str) -> None:
         """A person's hand sets a block down on a zone (or on the block there)."""
         if target in {z.name for z in self.scene.zones}:
             zone = self.scene.zone(target)
             x, y = zone.x, zone.y
         else:
-            seen = self.cell.camera_perceiver().observations_by_name().get(target)
+            seen = self._perceiver().observations_by_name().get(target)
             if seen is None:
                 raise DemoplanError(f"cannot put {block} on {target}: it is not in view")
             x, y = seen.x, seen.y

@@ -26,7 +26,15 @@ from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from demoplan.diagnosis import diagnose, explain
-from demoplan.execution.result import Execution, Outcome, StepRecord
+from demoplan.execution.result import (
+    Execution,
+    Notice,
+    Noticed,
+    Outcome,
+    Performed,
+    StepFailure,
+    StepRecord,
+)
 from demoplan.execution.world import World
 from demoplan.induction import Demonstration
 from demoplan.planning import Plan, Planner, plan, validate
@@ -95,6 +103,7 @@ class Run:
         self.index = 0
         self.done = False
         self.result = Execution(Outcome.SUCCESS, plans=[list(steps)])
+        self._strangers: set[str] = set()
 
     @property
     def remaining(self) -> list[Step]:
@@ -104,14 +113,18 @@ class Run:
         """End the run here (a person pressed Stop); the arm is already at rest between steps."""
         if not self.done:
             self._finish(Outcome.STOPPED, self.world.observe().state)
-            self.result.messages.append(f"stopped by the person before step {self.index + 1}")
+            self.result.notices.append(
+                Notice(Noticed.SCENE_CHANGED, f"stopped by the person before step {self.index + 1}")
+            )
         return self.result
 
     def step(self) -> StepRecord | None:
         """Perform the next step; None when the run ended without performing one."""
         if self.done:
             return None
-        percept = self.world.observe()
+        percept = self._look(f"before step {self.index + 1}")
+        if percept is None:
+            return None
         seen, unknown = percept.state, percept.unknown
         if _known(seen, unknown) != _known(self.expected, unknown):
             if not percept.complete:
@@ -119,8 +132,11 @@ class Run:
                 self._cannot_see(percept.unknown, percept, f"before step {self.index + 1}")
                 return None
             changes = self._changes(self.expected, seen, unknown)
-            self.executor.say(f"    The scene changed: {changes}. Replanning from what I see.")
-            self.result.messages.append(f"scene changed before step {self.index + 1}: {changes}")
+            self._notice(
+                Noticed.SCENE_CHANGED,
+                f"The scene changed before step {self.index + 1}: {changes}. Replanning from "
+                "what I see.",
+            )
             self.task = _from(self.task, seen)
             self.expected = seen
             if not self._replan():
@@ -144,13 +160,13 @@ class Run:
         say(f"    Executing {_text(step)} ...")
         started, simulated = time.perf_counter(), self.world.time
         performed = self.world.perform(step, task)
-        after = self.world.observe()
+        after = self._look(f"after {_text(step)}")
         record = StepRecord(
             step=step,
             before=before,
             predicted=ground.apply(self.expected),
-            observed=after.state,
-            unknown=after.unknown,
+            observed=after.state if after is not None else frozenset(),
+            unknown=after.unknown if after is not None else frozenset(),
             seconds=time.perf_counter() - started,
             simulated=self.world.time - simulated,
             failure=performed.failure,
@@ -158,21 +174,38 @@ class Run:
         )
         self.result.steps.append(record)
         self.index += 1
-        if performed.failure is not None:
-            say(f"    The robot could not do it: {performed.detail or performed.failure.value}.")
+        if after is None:  # the camera failed: the run already ended, saying so
             self.result.failure = performed.failure
-            self._finish(Outcome.STEP_FAILED, after.state)
+            return record
+        if performed.failure is not None:
+            self._robot_failed(step, performed, before, after)
             return record
         effects = ground.add | ground.delete
         if _blind(step, effects, after):
             self._cannot_see(effects, after, f"after {_text(step)}", step)
             return record
         if not ground.effects_hold(after.state):
-            self.result.diagnosis = diagnose(
+            zones = {a for a in step[1] if a in after.strangers}
+            if zones:
+                where = ", ".join(f"zone {z}" for z in sorted(zones))
+                self._notice(
+                    Noticed.UNKNOWN_OBJECT,
+                    f"{_text(step)} did not do what the model predicts: something I do not know "
+                    f"is on {where}. The model is not to blame; clear it and run again.",
+                )
+                self._finish(Outcome.STEP_FAILED, after.state)
+                return record
+            diagnosis = diagnose(
                 task.domain.operator(step[0]), step[1], self.expected, record.predicted,
                 after.state, self.executor.evidence.get(step[0], ()), task.domain.vocabulary,
                 task.objects,
             )  # fmt: skip
+            self.result.diagnosis = diagnosis
+            self._notice(
+                Noticed.MODEL_WRONG,
+                f"{_text(step)} did not do what the model predicts, and the robot did its part: "
+                "the model is wrong",
+            )
             self._finish(Outcome.STEP_FAILED, after.state)
             return record
         predicted_known = _known(record.predicted, after.unknown)
@@ -181,8 +214,7 @@ class Run:
                 self._cannot_see(after.unknown, after, f"after {_text(step)}", step)
                 return record
             side = self._changes(record.predicted, after.state, after.unknown)
-            say(f"    Also changed, not predicted: {side}.")
-            self.result.messages.append(f"after {record.text}: not predicted: {side}")
+            self._notice(Noticed.SIDE_EFFECT, f"Also changed, not predicted: {side}.")
             # Go on from what is there, with a plan made for it.
             self.task = _from(task, after.state)
             self.expected = after.state
@@ -192,12 +224,80 @@ class Run:
             self.expected = record.predicted
         return record
 
+    def _robot_failed(
+        self, step: Step, performed: Performed, before: State, after: Percept
+    ) -> None:
+        """The robot could not do its part. If the step's object is not where it was seen, a
+        person moved it: the scene changed, and a plan from what is seen now carries on.
+        Otherwise it is the robot's failure: no edit of the model would help."""
+        failure = performed.failure
+        assert failure is not None
+        moved = next(
+            (a for a in step[1] if _placement(before, a) != _placement(after.state, a)), None
+        )
+        if failure is StepFailure.GRASP and moved is not None:
+            self._notice(
+                Noticed.SCENE_CHANGED,
+                f"{moved.replace('_', ' ').capitalize()} was not where I saw it when I reached "
+                f"for it ({performed.detail}): the scene changed. Replanning from what I see.",
+            )
+            if not after.complete:
+                self._cannot_see(after.unknown, after, f"after {_text(step)}", step)
+                return
+            self.task = _from(self.task, after.state)
+            self.expected = after.state
+            self._replan()
+            return
+        kind = {
+            StepFailure.GRASP: Noticed.GRASP_FAILED,
+            StepFailure.GRASP_LOST: Noticed.GRASP_LOST,
+        }.get(failure, Noticed.MOTION_FAILED)
+        self._notice(
+            kind,
+            f"The robot could not do {_text(step)}: {performed.detail or failure.value} "
+            f"({kind.value}; the model is not to blame).",
+        )
+        self.result.failure = failure
+        self._finish(Outcome.STEP_FAILED, after.state)
+
+    def _look(self, when: str) -> Percept | None:
+        """A percept from the camera; an unusable image is read again once, and if it is still
+        unusable the run stops (None). Objects the scene does not list are reported once."""
+        percept = self.world.observe()
+        if percept.fault:
+            self._notice(Noticed.CAMERA_GLITCH, f"The camera image {when} was unusable "
+                         f"({percept.fault}); reading it again.")  # fmt: skip
+            percept = self.world.observe()
+            if percept.fault:
+                self._notice(
+                    Noticed.CAMERA_FAILED,
+                    f"The camera image is unusable {when} ({percept.fault}); I stopped, with the "
+                    "arm at rest: check the camera.",
+                )
+                self._finish(Outcome.CAMERA_FAILED, self.expected)
+                return None
+        new = sorted(percept.strangers - self._strangers)
+        if new:
+            self._strangers |= set(new)
+            zones = ", ".join(f"zone {z}" for z in new)
+            self._notice(
+                Noticed.UNKNOWN_OBJECT,
+                f"Something I do not know stands on {zones}; I keep clear of it.",
+            )
+        return percept
+
+    def _notice(self, kind: Noticed, text: str) -> None:
+        self.executor.say(f"    {text}")
+        self.result.notices.append(Notice(kind, text, self.index))
+
     def _replan(self) -> bool:
         """A validated plan from the (perceived) initial state; False — with the outcome set —
         when the replanning budget is spent or there is no plan."""
         result = self.result
         if result.replans >= self.executor.max_replans:
-            result.messages.append(f"gave up after {self.executor.max_replans} replans")
+            self._notice(
+                Noticed.SCENE_CHANGED, f"gave up after {self.executor.max_replans} replans"
+            )
             self._finish(Outcome.GOAL_NOT_REACHED, self.expected)
             return False
         result.replans += 1
@@ -241,8 +341,7 @@ class Run:
             facts = " or ".join(sentence(a, objects, vocab) for a in undecided[:3])
             what = f"I cannot tell from the camera whether {facts} {when}"
         message = f"{what}; I will not act on what I did not observe: clear the camera's view."
-        self.executor.say(f"    {message}")
-        self.result.messages.append(message)
+        self._notice(Noticed.CANNOT_SEE, message)
         self.result.unseen = tuple(sorted(percept.unseen))
         self._finish(Outcome.CANNOT_SEE, percept.state)
 
@@ -258,6 +357,11 @@ class Run:
         parts = [sentence(a, objects, vocab) for a in new]
         parts += [no_longer(sentence(a, objects, vocab)) for a in gone]
         return "; ".join(parts)
+
+
+def _placement(s: State, obj: str) -> frozenset[Atom]:
+    """Where a block stands (its `at`/`on` facts) in a state."""
+    return frozenset(a for a in s if a.predicate in ("at", "on", "held") and a.args[0] == obj)
 
 
 def _known(s: State, unknown: frozenset[Atom]) -> State:

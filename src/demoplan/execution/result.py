@@ -19,6 +19,8 @@ class Outcome(Enum):
     GOAL_NOT_REACHED = "goal not reached"
     #: The camera could not see what the next step depends on; the robot did not act on it.
     CANNOT_SEE = "cannot see"
+    #: The camera gave no usable image, twice in a row.
+    CAMERA_FAILED = "camera failed"
     STOPPED = "stopped"
 
 
@@ -27,9 +29,34 @@ class StepFailure(Enum):
 
     NO_SKILL = "no taught motion"
     GRASP = "grasp failed"
+    GRASP_LOST = "grasp lost"
     COLLISION = "collision"
     UNREACHABLE = "unreachable"
     NOT_SEEN = "object not seen"
+
+
+class Noticed(Enum):
+    """What the monitor noticed during a run, each told apart from the others: only a wrong
+    model is answered with suggested edits."""
+
+    SCENE_CHANGED = "the scene changed"
+    SIDE_EFFECT = "a change the model does not predict"
+    UNKNOWN_OBJECT = "an object the scene does not list"
+    CAMERA_GLITCH = "an unusable image, read again"
+    CAMERA_FAILED = "the camera image is unusable"
+    GRASP_FAILED = "the grasp failed"
+    GRASP_LOST = "the grasp was lost"
+    MOTION_FAILED = "the arm could not do it"
+    CANNOT_SEE = "something the step needs is not seen"
+    MODEL_WRONG = "the model is wrong"
+
+
+@dataclass(frozen=True)
+class Notice:
+    kind: Noticed
+    text: str
+    #: How many steps had been performed when it was noticed.
+    steps_done: int = 0
 
 
 @dataclass(frozen=True)
@@ -72,7 +99,14 @@ class Execution:
     failure: StepFailure | None = None
     #: Objects the camera could not see when the run stopped for that reason.
     unseen: tuple[str, ...] = ()
-    messages: list[str] = field(default_factory=list)
+    notices: list[Notice] = field(default_factory=list)
+
+    @property
+    def messages(self) -> list[str]:
+        return [n.text for n in self.notices]
+
+    def noticed(self, kind: Noticed) -> bool:
+        return any(n.kind is kind for n in self.notices)
 
     @property
     def failed_step(self) -> StepRecord | None:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -40,7 +40,7 @@ from demoplan.world.cell import COLOURS
 from demoplan.world.model import Atom
 from demoplan.world.percept import Percept
 
-__all__ = ["Observation", "Percept", "levels", "scene_objects", "to_percept"]
+__all__ = ["Observation", "Percept", "levels", "scene_objects", "to_percept", "unreadable"]
 
 BLOCK_SIZE = 0.045
 #: A block rests at level k (1 = on the table) when its top is within this many block sizes
@@ -106,11 +106,50 @@ def levels(obs: Observation, tolerance: float = LEVEL_TOLERANCE) -> tuple[int, .
 
 
 def to_percept(
-    observations: Sequence[Observation], scene: Scene, space: FreeSpace | None = None
+    observations: Sequence[Observation],
+    scene: Scene,
+    space: FreeSpace | None = None,
+    strangers: frozenset[str] = frozenset(),
 ) -> Percept:
     """The percept of the blocks seen, with the free space of the frame they were seen in
-    (none: nothing is known to be free, so only blocks accounted for decide empty and clear)."""
-    return _Judge(observations, scene, space or NothingSeen()).percept()
+    (none: nothing is known to be free, so only blocks accounted for decide empty and clear)
+    and the zones something not of the scene was seen standing on (they are not empty)."""
+    percept = _Judge(observations, scene, space or NothingSeen()).percept()
+    strangers = strangers | _unknown_supports(observations, scene, percept)
+    if not strangers:
+        return percept
+    occupied = {Atom("empty", (z,)) for z in strangers}
+    return replace(
+        percept,
+        state=percept.state - occupied,
+        unknown=percept.unknown - occupied,
+        strangers=frozenset(strangers),
+    )
+
+
+def _unknown_supports(
+    observations: Sequence[Observation], scene: Scene, percept: Percept
+) -> frozenset[str]:
+    """Zones where a block is seen resting, not in the air, on nothing of the scene: on no zone
+    (it is too high) and on no block — something the scene does not list holds it up."""
+    found = set()
+    for obs in observations:
+        name = obs.name
+        if percept.holds(Atom("held", (name,))) is not False:
+            continue
+        places = [Atom("at", (name, z.name)) for z in scene.zones]
+        places += [Atom("on", (name, b.name)) for b in scene.blocks if b.name != name]
+        if all(percept.holds(a) is False for a in places):
+            zone = next((z.name for z in scene.zones if z.contains(obs.x, obs.y)), None)
+            if zone is not None:
+                found.add(zone)
+    return frozenset(found)
+
+
+def unreadable(scene: Scene, fault: str) -> Percept:
+    """The percept of a frame that could not be read: everything unknown but what the scene
+    itself says (each block's colour)."""
+    return replace(to_percept([], scene), fault=fault)
 
 
 @dataclass

@@ -31,7 +31,8 @@ import cv2
 import numpy as np
 
 from demoplan.perception.camera import Camera, Frame
-from demoplan.perception.observe import Observation, Percept, to_percept
+from demoplan.perception.faults import frame_fault, strangers
+from demoplan.perception.observe import Observation, Percept, to_percept, unreadable
 from demoplan.perception.space import STEP, FrameSpace, FreeSpace, possible_centres
 from demoplan.scene.model import COLOURS, Scene
 
@@ -146,9 +147,15 @@ class CameraPerceiver:
         started = time.perf_counter()
         frame = self.camera.read()
         read = time.perf_counter()
-        space = FrameSpace(frame)
-        observations = self._observe(frame, space)
-        percept = to_percept(observations, self.scene, space)
+        fault = frame_fault(frame)
+        if fault:
+            observations: list[Observation] = []
+            percept = unreadable(self.scene, fault)
+        else:
+            space = FrameSpace(frame)
+            observations = self._observe(frame, space)
+            others = strangers(frame, observations, self.scene)
+            percept = to_percept(observations, self.scene, space, others)
         self.timing.render += read - started
         self.timing.process += time.perf_counter() - read
         self.timing.frames += 1

@@ -17,6 +17,10 @@ class UnreachableTarget(RobotError):
     """An end-effector target outside the workspace, or one the arm cannot attain."""
 
 
+class GraspLost(RobotError):
+    """The cup let go of the object it was carrying."""
+
+
 class MotionFailed(RobotError):
     """The arm stopped short of its target (a collision or a joint at its torque limit)."""
 
@@ -72,9 +76,16 @@ class Robot(Protocol):
     def advance(self, seconds: float) -> None:
         """Let the controller track the current target for a while."""
 
-    def move_ee(self, position: np.ndarray, speed: float, stop_on_contact: bool = False) -> bool:
+    def move_ee(
+        self,
+        position: np.ndarray,
+        speed: float,
+        stop_on_contact: bool = False,
+        holding: str | None = None,
+    ) -> bool:
         """A straight-line move at `speed` m/s; raises if the target cannot be reached. With
-        `stop_on_contact` it ends early when the held object touches something (returns True)."""
+        `stop_on_contact` it ends early when the held object touches something (returns True).
+        With `holding`, the vacuum is watched all the way: `GraspLost` if it lets go of it."""
 
     def park(self) -> None:
         """Go to the waiting pose, out of the cameras' view of the zones."""

@@ -17,7 +17,14 @@ import numpy as np
 
 from demoplan.errors import ModelError
 from demoplan.perception.camera import Frame, Intrinsics
-from demoplan.robots.base import Listener, MotionFailed, Pose, UnreachableTarget, Workspace
+from demoplan.robots.base import (
+    GraspLost,
+    Listener,
+    MotionFailed,
+    Pose,
+    UnreachableTarget,
+    Workspace,
+)
 from demoplan.scene.model import COLOURS, REACHABLE_X, REACHABLE_Y, Block, Scene
 
 if TYPE_CHECKING:
@@ -221,7 +228,11 @@ class SimulatedCell:
             self._tick()
 
     def move_ee(
-        self, position: np.ndarray, speed: float = 0.25, stop_on_contact: bool = False
+        self,
+        position: np.ndarray,
+        speed: float = 0.25,
+        stop_on_contact: bool = False,
+        holding: str | None = None,
     ) -> bool:
         """Straight line with smooth start and stop; raises `UnreachableTarget` when the arm's
         kinematics converge short of the goal and `MotionFailed` when it is held back.
@@ -240,6 +251,12 @@ class SimulatedCell:
             s = min(1.0, elapsed / duration) if duration > 0 else 1.0
             self.set_ee_target(start + (s * s * (3 - 2 * s)) * (goal - start))
             self._tick()
+            if holding is not None and self.held != holding:
+                self.set_ee_target(self.ee_pose().position)
+                raise GraspLost(
+                    f"the cup let go of the {holding.replace('_', ' ')} on the way to "
+                    f"({goal[0]:.3f}, {goal[1]:.3f}, {goal[2]:.3f})"
+                )
             if stop_on_contact and self.held_block_touches():
                 self.set_ee_target(self.ee_pose().position)
                 return True
@@ -291,6 +308,33 @@ class SimulatedCell:
         self.data.qvel[self.model.jnt_dofadr[self.model.joint(f"block_{name}_free").id] :][:6] = 0
         mujoco.mj_forward(self.model, self.data)
         self.advance(0.3)
+
+    def put_stranger(self, x: float, y: float) -> str:
+        """A person sets down an object the scene does not list (one of the cell's spare blocks,
+        none of the scene's colours) at (x, y); returns which. The scene is not told."""
+        import mujoco
+
+        from demoplan.robots import baxter
+
+        used = {b.name for b in self.scene.blocks}
+        spare = next((name for name in self._blocks if name not in used), None)
+        if spare is None:
+            raise ModelError("every object of the cell is in the scene: there is none to add")
+        size = float(self.model.geom_size[self.model.geom(baxter.block_body(spare)).id][0]) * 2
+        self.model.geom_rgba[self.model.geom(baxter.block_body(spare)).id, 3] = 1.0
+        adr = self._free[spare]
+        self.data.qpos[adr : adr + 7] = [
+            x,
+            y,
+            self.scene.table.height + size / 2 + 0.001,
+            1,
+            0,
+            0,
+            0,
+        ]
+        mujoco.mj_forward(self.model, self.data)
+        self.advance(0.3)
+        return spare
 
     def held_block_touches(self) -> bool:
         """Whether the block in the cup is in contact with anything but the cup."""

@@ -17,13 +17,14 @@ import numpy as np
 
 from demoplan.errors import DemoplanError
 from demoplan.perception.observe import Observation
-from demoplan.robots.base import MotionFailed, Robot, UnreachableTarget
+from demoplan.robots.base import GraspLost, MotionFailed, Robot, UnreachableTarget
 from demoplan.scene.model import Zone
 from demoplan.skills.keyframes import MoveSkill
 
 
 class Failure(Enum):
-    GRASP = "grasp lost"
+    GRASP = "grasp failed"
+    GRASP_LOST = "grasp lost"
     COLLISION = "collision"
     IK = "unreachable (IK)"
     PERCEPTION = "perception error"
@@ -67,11 +68,12 @@ def perform_move(
             robot.park()
             return MoveOutcome(Failure.GRASP, f"the cup did not catch {block.name}")
         robot.advance(0.1)
-        robot.move_ee(np.array([*grasp[:2], carry]), skill.descent_speed)
+        held = block.name
+        robot.move_ee(np.array([*grasp[:2], carry]), skill.descent_speed, holding=held)
         if carrying is not None:
             carrying()
-        robot.move_ee(np.array([*release[:2], carry]), skill.carry_speed)
-        early = robot.move_ee(release, skill.descent_speed, stop_on_contact=True)
+        robot.move_ee(np.array([*release[:2], carry]), skill.carry_speed, holding=held)
+        early = robot.move_ee(release, skill.descent_speed, stop_on_contact=True, holding=held)
         robot.advance(0.1)
         robot.set_suction(False)
         robot.advance(0.2)
@@ -79,6 +81,9 @@ def perform_move(
         robot.move_ee(here + [0, 0, skill.retreat_height], skill.descent_speed)
         robot.park()
         return MoveOutcome(set_down_early=early)
+    except GraspLost as exc:
+        _set_down_and_retreat(robot)
+        return MoveOutcome(Failure.GRASP_LOST, str(exc))
     except UnreachableTarget as exc:
         _set_down_and_retreat(robot)
         return MoveOutcome(Failure.IK, str(exc))

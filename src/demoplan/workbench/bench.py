@@ -170,8 +170,13 @@ class Workbench:
         percept = self.world.observe()
         self.session.percept = percept
         text = self.describe_state(percept.state)
-        if percept.unseen:
+        if percept.fault:
+            text = f"nothing: the camera image is unusable ({percept.fault})"
+        if percept.unseen and not percept.fault:
             text += f"; cannot see {', '.join(sorted(percept.unseen))}"
+        if percept.strangers:
+            zones = ", ".join(f"zone {z}" for z in sorted(percept.strangers))
+            text += f"; something unknown stands on {zones}"
         objects = scene_objects(self.scene)
         self.emit(
             EventKind.PERCEIVED,

@@ -16,6 +16,10 @@ class Percept:
     state: State
     unknown: frozenset[Atom] = frozenset()
     unseen: frozenset[str] = frozenset()
+    #: Why the image could not be read at all (a camera fault), or "" when it could.
+    fault: str = ""
+    #: Zones on which something stands that is none of the scene's objects (seen not empty).
+    strangers: frozenset[str] = frozenset()
 
     @property
     def complete(self) -> bool:
