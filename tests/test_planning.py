@@ -4,7 +4,16 @@ import pytest
 
 from demoplan.errors import PlanningError
 from demoplan.induction import learn_operator
-from demoplan.planning import FastDownward, Outcome, Plan, Planner, make_planner, plan, validate
+from demoplan.planning import (
+    FastDownward,
+    Outcome,
+    Plan,
+    Planner,
+    make_planner,
+    plan,
+    validate,
+    worker,
+)
 from demoplan.world import Domain, Problem, Task, Vocabulary, pos
 from helpers import BLUE, RED, impossible_rearrangement, move_demo, rearrangement, scene
 
@@ -129,9 +138,23 @@ def test_plan_names_are_mapped_back_to_the_models_spelling(planner: Planner) -> 
 
 
 def test_a_call_interrupted_between_request_and_reply_does_not_poison_the_next(
-    planner: Planner,
+    planner: Planner, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    with pytest.raises(ValueError):
-        plan(rearrangement(3), planner, timeout=-1.0)  # select() refuses it after the request
+    assert isinstance(planner, FastDownward)
+    planner.warm_up()  # the helper, not this process, translates
+
+    def interrupted(*args: object) -> None:
+        raise KeyboardInterrupt  # Ctrl-C after the request went out, before the reply came
+
+    with monkeypatch.context() as patch:
+        patch.setattr(worker.select, "select", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            plan(rearrangement(3), planner)
     result = plan(rearrangement(3), planner)
     assert result.solved and result.plan is not None and len(result.plan) == 4
+
+
+def test_a_timeout_must_be_positive(planner: Planner) -> None:
+    for timeout in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="positive number of seconds"):
+            plan(rearrangement(3), planner, timeout=timeout)

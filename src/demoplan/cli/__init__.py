@@ -7,6 +7,10 @@ do its part; 130 interrupted.
 
 from __future__ import annotations
 
+# First: a Ctrl-C during the imports below ends the command with one line and exit code 130.
+from demoplan.cli import starting
+
+# isort: split
 import argparse
 import importlib
 import os
@@ -231,3 +235,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return ExitCode.OUTPUT_CLOSED
     return code
+
+
+# Last: from here on, Ctrl-C is a KeyboardInterrupt, which `main` catches.
+starting.release()

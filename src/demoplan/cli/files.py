@@ -5,13 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from demoplan.cli.common import ExitCode, err, with_planner
-from demoplan.files import write_atomically
-from demoplan.induction import POLICIES, Demonstration, learn_domain
 from demoplan.planning import Outcome, Planner, plan
 from demoplan.world.cell import cell_vocabulary
 from demoplan.world.task import Domain
+
+if TYPE_CHECKING:  # imported where used: a one-shot `plan` does not pay for learning
+    from demoplan.induction import Demonstration
 
 
 def read_demonstrations(path: str | Path, skeleton: Domain) -> list[Demonstration]:
@@ -29,6 +31,8 @@ def read_demonstrations(path: str | Path, skeleton: Domain) -> list[Demonstratio
 
 
 def cmd_learn(args: argparse.Namespace) -> int:
+    from demoplan.files import write_atomically
+    from demoplan.induction import POLICIES, learn_domain
     from demoplan.pddl import domain_to_pddl, read_domain
 
     skeleton = read_domain(args.skeleton, cell_vocabulary())
@@ -52,7 +56,6 @@ def cmd_learn(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from demoplan.diagnosis import explain
     from demoplan.pddl import read_task
 
     task = read_task(args.domain, args.problem, cell_vocabulary())
@@ -66,6 +69,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
             return ExitCode.NO_RESULT
         if not result.solved:
             err(f"no plan ({result.outcome.value}, {result.planner}, {result.seconds:.2f} s)")
+            from demoplan.diagnosis import explain
+
             for line in explain(task).lines():
                 err(f"  {line}")
             return ExitCode.NO_RESULT

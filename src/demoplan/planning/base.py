@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import Enum
-from typing import Protocol
+from typing import Protocol, Self
 
 
 class Outcome(Enum):
@@ -55,8 +55,9 @@ class PlanResult:
 
 
 class Planner(Protocol):
-    """Solves a PDDL task given as text. Implementations keep their process warm between calls
-    and release it in `close`."""
+    """Solves a PDDL task given as text. Implementations may keep a process warm between calls;
+    `close` (or leaving a `with` block) ends it, and so does collecting the planner or exiting.
+    No process a planner starts outlives the one that made the planner, nor its timeout."""
 
     name: str
 
@@ -65,3 +66,7 @@ class Planner(Protocol):
     ) -> RawPlan: ...
 
     def close(self) -> None: ...
+
+    def __enter__(self) -> Self: ...
+
+    def __exit__(self, *exc_info: object) -> None: ...

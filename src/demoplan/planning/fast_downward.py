@@ -3,10 +3,19 @@
 Three ways to run it, same answers:
 
 * `session` (default): the translator runs in a long-lived helper process that imported it once;
-  the search binary runs per call. Each call is bounded by its timeout.
-* `inprocess`: the translator runs in this process (fastest for tiny tasks; only the search is
-  bounded by the timeout).
-* `driver`: the shipped `fast-downward.py` driver as a subprocess, exactly as on the command line.
+  the search binary runs per call. A session's first call translates in this process instead
+  (when it can bound the time there, i.e. on the main thread): a helper pays for itself only
+  from the second call on, and a one-shot command would spend more on starting it than on the
+  translation. The helper starts with the second call, or with `warm_up()`.
+* `inprocess`: the translator runs in this process (fastest for tiny tasks; bounded by the
+  timeout on the main thread, unbounded on other threads).
+* `driver`: the shipped `fast-downward.py` driver as a subprocess, exactly as on the command line
+  (plus `--overall-time-limit` when a timeout is given).
+
+Every process started here ends when this process ends, however it ends, and keeps to the
+timeout on its own: the search binary has a CPU-time limit, the driver its overall time limit,
+the helper a bound per call (see `processes`). A timeout or an interrupt (Ctrl-C) ends the
+processes of the call before it is reported.
 
 The session passes `--keep-unreachable-facts` to the translator: the search prunes those facts
 anyway, and the translator's reachability pass is a fifth of its time on large tasks.
@@ -15,31 +24,40 @@ anyway, and the translator's reachability pass is a fifth of its time on large t
 from __future__ import annotations
 
 import contextlib
+import gc
 import importlib.util
 import io
-import os
+import math
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Self
 
 from demoplan.errors import PlannerTimeout, PlanningError
+from demoplan.planning import processes
 from demoplan.planning.base import Outcome, RawPlan, Step
-from demoplan.planning.worker import Worker
+
+if TYPE_CHECKING:  # imported when a session first needs its helper: one-shot calls never do
+    from demoplan.planning.worker import Worker
 
 SATISFICING_ALIAS = "lama-first"
 OPTIMAL_ALIAS = "seq-opt-lmcut"
 TRANSLATE_OPTIONS = ("--keep-unreachable-facts",)
+#: The translator makes millions of small objects and little cyclic garbage: collecting the young
+#: generation every 100 000 allocations rather than every 700 saves about a sixth of its time.
+_TRANSLATE_GC_THRESHOLD = 100_000
 MODES = ("session", "inprocess", "driver")
 
 # https://www.fast-downward.org/ExitCodes
 _SOLVED = {0}
 _UNSOLVABLE = {10, 11, 12}
-_TIMEOUT = {21, 23}
+_TIMEOUT = {21, 23, -signal.SIGXCPU}
 
 
 @cache
@@ -90,7 +108,9 @@ def translate(request: tuple[str, str, str, tuple[str, ...]]) -> str:
     domain, problem, sas, options = request
     set_options([domain, problem, "--sas-file", sas, *options])
     log = io.StringIO()
+    thresholds = gc.get_threshold()
     try:
+        gc.set_threshold(max(thresholds[0], _TRANSLATE_GC_THRESHOLD), *thresholds[1:])
         with contextlib.redirect_stdout(log):
             main()
     except pddl_parser.ParseError as exc:
@@ -100,7 +120,50 @@ def translate(request: tuple[str, str, str, tuple[str, ...]]) -> str:
             raise PlanningError(
                 f"Fast Downward's translator stopped with code {exc.code}"
             ) from None
+    finally:
+        gc.set_threshold(*thresholds)
     return log.getvalue()
+
+
+class _Overrun(BaseException):
+    """Raised by the alarm inside the translator; a BaseException, so nothing there catches it."""
+
+
+def can_bound_here() -> bool:
+    """Whether a call in this thread can be bounded by an alarm (SIGALRM, main thread only),
+    without disturbing an alarm someone else has set."""
+    return (
+        threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGALRM) in (signal.SIG_DFL, signal.SIG_IGN)
+        and signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
+    )
+
+
+def within(seconds: float, function: Callable[[Any], Any], argument: Any) -> Any:
+    """`function(argument)` in this thread, ended by `PlannerTimeout` after `seconds`.
+
+    Only on the main thread (see `can_bound_here`); the function must be pure Python, as the
+    alarm interrupts it between bytecodes."""
+    armed = True
+
+    def expired(number: int, frame: object) -> None:
+        if armed:
+            raise _Overrun
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    try:
+        try:
+            signal.setitimer(signal.ITIMER_REAL, seconds)
+            return function(argument)
+        finally:
+            armed = False
+            signal.setitimer(signal.ITIMER_REAL, 0)
+    except _Overrun:
+        raise PlannerTimeout(
+            f"Fast Downward's translator did not finish within {seconds:g} s"
+        ) from None
+    finally:
+        signal.signal(signal.SIGALRM, previous)
 
 
 def read_plan_file(path: Path) -> tuple[Step, ...]:
@@ -114,27 +177,40 @@ def read_plan_file(path: Path) -> tuple[Step, ...]:
 
 
 class FastDownward:
-    """Fast Downward behind the `Planner` interface."""
+    """Fast Downward behind the `Planner` interface; a context manager that ends its helper."""
 
     def __init__(self, mode: str = "session") -> None:
         if mode not in MODES:
             raise PlanningError(f"unknown Fast Downward mode '{mode}'; known: {', '.join(MODES)}")
         self.mode = mode
         self.name = "fast-downward" if mode == "session" else f"fast-downward-{mode}"
-        self._worker = (
-            Worker("demoplan.planning.fast_downward:translate", "Fast Downward translator")
-            if mode == "session"
-            else None
-        )
+        self._worker: Worker | None = None  # the session's helper, made when first needed
+        self._calls = 0
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
 
     def warm_up(self) -> None:
-        """Start the translator process now rather than on the first call."""
-        if self._worker is not None:
-            self._worker.start()
+        """Start the translator process now rather than on the second call."""
+        if self.mode == "session":
+            self._helper().start()
+
+    def _helper(self) -> Worker:
+        if self._worker is None:
+            from demoplan.planning.worker import Worker
+
+            self._worker = Worker(
+                "demoplan.planning.fast_downward:translate", "Fast Downward translator"
+            )
+        return self._worker
 
     def solve(
         self, domain_pddl: str, problem_pddl: str, *, optimal: bool, timeout: float | None
     ) -> RawPlan:
+        self._calls += 1
         with tempfile.TemporaryDirectory(prefix="demoplan-fd-") as tmp:
             work = Path(tmp)
             (work / "domain.pddl").write_text(domain_pddl)
@@ -142,6 +218,19 @@ class FastDownward:
             if self.mode == "driver":
                 return self._driver(work, optimal, timeout)
             return self._translate_and_search(work, optimal, timeout)
+
+    def _translate(
+        self, request: tuple[str, str, str, tuple[str, ...]], timeout: float | None
+    ) -> str:
+        bounded_here = timeout is None or can_bound_here()
+        running = self._worker is not None and self._worker.running
+        if self.mode == "session" and (running or self._calls > 1 or not bounded_here):
+            log: str = self._helper().call(request, timeout)
+            return log
+        if timeout is not None and bounded_here:
+            log = within(timeout, translate, request)
+            return log
+        return translate(request)
 
     def _translate_and_search(self, work: Path, optimal: bool, timeout: float | None) -> RawPlan:
         start = time.perf_counter()
@@ -151,7 +240,7 @@ class FastDownward:
             str(work / "output.sas"),
             TRANSLATE_OPTIONS,
         )
-        log = self._worker.call(request, timeout) if self._worker else translate(request)
+        log = self._translate(request, timeout)
         remaining = None if timeout is None else max(0.01, timeout - (time.perf_counter() - start))
         search = alias_search_options(OPTIMAL_ALIAS if optimal else SATISFICING_ALIAS)
         plan_file = work / "plan"
@@ -161,14 +250,18 @@ class FastDownward:
                 sas,
                 remaining,
                 work,
+                cpu_limited=True,
             )
         return _raw(code, plan_file, log + output)
 
     def _driver(self, work: Path, optimal: bool, timeout: float | None) -> RawPlan:
         plan_file = work / "plan"
-        command = [
-            sys.executable,
-            str(downward_dir() / "fast-downward.py"),
+        # Run through `processes` as a script: the driver's translator and search then end with
+        # it when this process dies.
+        command = [sys.executable, processes.__file__, str(downward_dir() / "fast-downward.py")]
+        if timeout is not None:
+            command += ["--overall-time-limit", f"{math.ceil(timeout)}s"]
+        command += [
             "--plan-file",
             str(plan_file),
             "--alias",
@@ -176,7 +269,7 @@ class FastDownward:
             str(work / "domain.pddl"),
             str(work / "problem.pddl"),
         ]
-        code, output = _run(command, None, timeout, work)
+        code, output = _run(command, None, timeout, work, cpu_limited=False)
         return _raw(code, plan_file, output)
 
     def close(self) -> None:
@@ -184,27 +277,33 @@ class FastDownward:
             self._worker.close()
 
 
-def _run(command: list[str], stdin: Any, timeout: float | None, cwd: Path) -> tuple[int, str]:
-    """Run a command in its own process group, so a timeout also ends what it started."""
+def _run(
+    command: list[str], stdin: Any, timeout: float | None, cwd: Path, *, cpu_limited: bool
+) -> tuple[int, str]:
+    """Run a command that ends with this process; on a timeout or an interrupt, end it and all
+    it started. A `cpu_limited` command also stops itself at the timeout (RLIMIT_CPU); other
+    commands are Python scripts that end their own children when this process dies."""
     try:
-        process = subprocess.Popen(
+        process = processes.start(
             command,
+            cpu_seconds=timeout if cpu_limited else None,
+            on_parent_death=signal.SIGKILL if cpu_limited else signal.SIGTERM,
             stdin=stdin,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
             cwd=cwd,
-            start_new_session=True,
         )
     except OSError as exc:
         raise PlanningError(f"cannot run Fast Downward ({command[0]}): {exc}") from None
     try:
         output, _ = process.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(process.pid, signal.SIGKILL)
-        process.communicate()
+        processes.end(process)
         raise PlannerTimeout(f"Fast Downward did not finish within {timeout:g} s") from None
+    except BaseException:
+        processes.end(process)
+        raise
     return process.returncode, output
 
 

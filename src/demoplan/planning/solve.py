@@ -36,6 +36,8 @@ def plan(
     """Solve the task; a returned plan has been replayed on the model and reaches the goal.
 
     A timeout is an outcome (`Outcome.TIMEOUT`), not an exception."""
+    if timeout is not None and not timeout > 0:
+        raise ValueError(f"a timeout is a positive number of seconds, not {timeout}")
     start = time.perf_counter()
     try:
         raw = planner.solve(

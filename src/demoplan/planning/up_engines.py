@@ -10,11 +10,10 @@ from __future__ import annotations
 import contextlib
 import io
 import warnings
-from typing import Any
+from typing import Any, Self
 
 from demoplan.errors import PlannerTimeout, PlanningError, UnknownNameError
 from demoplan.planning.base import Outcome, RawPlan
-from demoplan.planning.worker import Worker
 
 # Seconds the helper may take beyond the engine's own timeout before it is killed.
 _GRACE = 2.0
@@ -97,7 +96,15 @@ class UPEngine:
     def __init__(self, engine: str) -> None:
         self.engine = engine
         self.name = engine
+        from demoplan.planning.worker import Worker  # not imported by those who never make one
+
         self._worker = Worker("demoplan.planning.up_engines:up_solve", f"planner {engine}")
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
 
     def warm_up(self) -> None:
         self._worker.start()

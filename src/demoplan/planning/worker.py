@@ -4,6 +4,10 @@ ended by killing the process (the only bound that works for engines that ignore 
 The helper is `python -m demoplan.planning.worker module:function`, talking length-prefixed
 pickles over its stdin/stdout. Unlike multiprocessing's spawn it never re-imports the caller's
 main module, so it works from scripts without a `__main__` guard.
+
+The helper cannot outlive its caller (see `processes`): it ends, with anything it started, when
+the caller's process ends however it ends, when the `Worker` is closed or collected, and when a
+call runs past its bound even if the caller is no longer there to stop it.
 """
 
 from __future__ import annotations
@@ -13,18 +17,24 @@ import importlib
 import os
 import pickle
 import select
+import signal
 import struct
 import subprocess
 import sys
+import time
 import traceback
+import weakref
 from collections.abc import Callable
-from typing import IO, Any
+from typing import IO, Any, Self
 
 from demoplan.errors import PlannerTimeout, PlanningError
+from demoplan.planning import processes
 
 _HEADER = struct.Struct("!Q")
 #: Seconds a helper may take to start and import what it runs.
 _START_TIMEOUT = 120.0
+#: Seconds a closed helper gets to finish on its own before it is killed.
+_CLOSE_TIMEOUT = 5.0
 
 
 def _send(stream: IO[bytes], message: Any) -> None:
@@ -47,30 +57,79 @@ def _target(spec: str) -> Callable[[Any], Any]:
     return function
 
 
+def _helper_bound(timeout: float | None) -> float | None:
+    """How long the helper lets a call run before it ends itself: beyond the caller's own
+    bound, which normally ends it first."""
+    return None if timeout is None else timeout + max(1.0, 0.1 * timeout)
+
+
+def _reap(process: subprocess.Popen[bytes], kill: bool) -> None:
+    """End a helper: let it finish on end of input, or kill it and what it started."""
+    if not kill:
+        with contextlib.suppress(OSError):
+            if process.stdin:
+                process.stdin.close()
+        try:
+            process.wait(timeout=_CLOSE_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            kill = True
+    if kill:
+        processes.end(process)
+    for stream in (process.stdin, process.stdout):
+        with contextlib.suppress(OSError):
+            if stream:
+                stream.close()
+
+
 class Worker:
     """Runs `target(request)` in a helper process, one request at a time.
 
-    `target` is named as "package.module:function" so the helper can import it."""
+    `target` is named as "package.module:function" so the helper can import it. The helper
+    starts on the first call (or `start`) and is ended by `close`, by leaving a `with` block, or
+    when the Worker is collected or the interpreter exits."""
 
     def __init__(self, target: str, name: str) -> None:
         self._target = target
         self._name = name
         self._process: subprocess.Popen[bytes] | None = None
+        self._reaper: weakref.finalize[..., Worker] | None = None
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    @property
+    def running(self) -> bool:
+        return self._process is not None and self._process.poll() is None
+
+    @property
+    def pid(self) -> int | None:
+        return self._process.pid if self.running and self._process else None
 
     def start(self) -> None:
-        if self._process is not None and self._process.poll() is None:
+        if self.running:
             return
-        self._process = subprocess.Popen(
-            [sys.executable, "-m", "demoplan.planning.worker", self._target],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-        )
-        # Wait until the helper has imported its target, so a call's timeout measures the call.
-        assert self._process.stdout is not None
-        ready, _, _ = select.select([self._process.stdout], [], [], _START_TIMEOUT)
+        if self._process is not None:  # it died (or its starting thread ended): reap it
+            self.close(kill=True)
         try:
-            if not ready or _receive(self._process.stdout) != ("ready",):
+            process = processes.start(
+                [sys.executable, "-m", "demoplan.planning.worker", self._target],
+                on_parent_death=signal.SIGTERM,
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+            )
+        except OSError as exc:
+            raise PlanningError(f"{self._name} could not be started: {exc}") from None
+        self._process = process
+        self._reaper = weakref.finalize(self, _reap, process, False)
+        # Wait until the helper has imported its target, so a call's timeout measures the call.
+        assert process.stdout is not None
+        ready, _, _ = select.select([process.stdout], [], [], _START_TIMEOUT)
+        try:
+            if not ready or _receive(process.stdout) != ("ready",):
                 raise EOFError
         except (EOFError, pickle.UnpicklingError):
             self.close(kill=True)
@@ -83,8 +142,9 @@ class Worker:
         self.start()
         process = self._process
         assert process is not None and process.stdin and process.stdout
+        begun = time.perf_counter()
         try:
-            _send(process.stdin, request)
+            _send(process.stdin, (request, _helper_bound(timeout)))
             ready, _, _ = select.select([process.stdout], [], [], timeout)
             if not ready:
                 self.close(kill=True)
@@ -92,6 +152,9 @@ class Worker:
             reply = _receive(process.stdout)
         except (EOFError, BrokenPipeError, pickle.UnpicklingError):
             self.close(kill=True)
+            if timeout is not None and time.perf_counter() - begun >= timeout:
+                # The helper kept its own bound before this process got round to it.
+                raise PlannerTimeout(f"{self._name} did not finish within {timeout:g} s") from None
             raise PlanningError(f"{self._name} stopped unexpectedly") from None
         except BaseException:
             # Interrupted between request and reply: the helper's next answer would be this
@@ -104,23 +167,21 @@ class Worker:
 
     def close(self, kill: bool = False) -> None:
         process, self._process = self._process, None
-        if process is None:
-            return
-        if kill:
-            process.kill()
-        with contextlib.suppress(OSError):
-            if process.stdin:
-                process.stdin.close()
-        try:
-            process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-        if process.stdout:
-            process.stdout.close()
+        reaper, self._reaper = self._reaper, None
+        if reaper is not None:
+            reaper.detach()
+        if process is not None:
+            _reap(process, kill)
+
+
+def _overrun(number: int, frame: object) -> None:
+    processes.end_descendants_and_exit(128 + number)
 
 
 def serve(spec: str) -> None:
+    # The caller ends this process with SIGTERM when it dies; end what the target started too.
+    processes.protect()
+    signal.signal(signal.SIGALRM, _overrun)
     # The protocol owns the real stdout; anything the target prints goes to stderr instead.
     protocol = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
@@ -129,13 +190,18 @@ def serve(spec: str) -> None:
     _send(protocol, ("ready",))
     while True:
         try:
-            request = _receive(requests)
+            request, bound = _receive(requests)
         except EOFError:
             return
+        # A call past its bound ends the helper even when the caller cannot (stopped, hung).
+        signal.setitimer(signal.ITIMER_REAL, bound or 0)
         try:
-            _send(protocol, ("ok", target(request)))
+            reply: tuple[str, ...] = ("ok", target(request))
         except Exception as exc:  # reported to the caller; the helper lives on
-            _send(protocol, ("error", f"{type(exc).__name__}: {exc}", traceback.format_exc()))
+            reply = ("error", f"{type(exc).__name__}: {exc}", traceback.format_exc())
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        _send(protocol, reply)
 
 
 if __name__ == "__main__":
