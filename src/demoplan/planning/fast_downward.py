@@ -57,7 +57,9 @@ MODES = ("session", "inprocess", "driver")
 # https://www.fast-downward.org/ExitCodes
 _SOLVED = {0}
 _UNSOLVABLE = {10, 11, 12}
-_TIMEOUT = {21, 23, -signal.SIGXCPU}
+#: Also a search or translator ended by its CPU-time limit before it could say so: by this
+#: process's limit (a signal, -24) or the driver's (which passes the signal on as 256 - 24).
+_TIMEOUT = {21, 23, -signal.SIGXCPU, 256 - signal.SIGXCPU}
 
 
 @cache
@@ -260,7 +262,9 @@ class FastDownward:
         # it when this process dies.
         command = [sys.executable, processes.__file__, str(downward_dir() / "fast-downward.py")]
         if timeout is not None:
-            command += ["--overall-time-limit", f"{math.ceil(timeout)}s"]
+            # One second more than the timeout, which this process keeps by the clock: the
+            # driver gives each part the whole seconds left, and a part given 0 s dies at once.
+            command += ["--overall-time-limit", f"{math.ceil(timeout) + 1}s"]
         command += [
             "--plan-file",
             str(plan_file),
