@@ -1,5 +1,6 @@
 """Planning time on block-rearrangement tasks: demoplan's warm planner session against the
-Fast Downward driver run directly on the same PDDL files.
+Fast Downward driver run directly on the same PDDL files, and a cold `demoplan plan` command (a
+new process for one plan, as from a shell) against a cold driver.
 
 Each task has n blocks b0..b(n-1) on zones z0..z(n-1) and one empty buffer zone zn; the goal puts
 the blocks in a permutation of their zones. Two goals per n: a seeded random permutation and the
@@ -24,6 +25,7 @@ import os
 import platform
 import random
 import re
+import resource
 import shlex
 import statistics
 import subprocess
@@ -64,6 +66,14 @@ SMALL_N = 8
 #: Target: demoplan's median over the direct driver's median, at every n.
 MAX_RATIO = 1.0
 GOALS = ("random", "cyclic")
+#: Cold runs: one `demoplan plan` process against one driver process, per size (random goal).
+COLD_SIZES = "6,20"
+QUICK_COLD_SIZES = "6"
+#: Target: cold `demoplan plan` median over the cold driver's median, at every cold size.
+MAX_COLD_RATIO = 1.0
+#: "as installed": the environment as it is; "cached": both commands' bytecode kept between runs
+#: in a fresh cache (PYTHONPYCACHEPREFIX), filled by an untimed first run of each.
+BYTECODE = ("as installed", "cached")
 
 Step = tuple[str, tuple[str, ...]]
 
@@ -254,8 +264,12 @@ def solve_directly(instance: Instance, timeout: float | None) -> Sample:
 
 
 def read_plan(path: Path) -> tuple[Step, ...]:
+    return read_plan_text(path.read_text())
+
+
+def read_plan_text(text: str) -> tuple[Step, ...]:
     steps = []
-    for line in path.read_text().splitlines():
+    for line in text.splitlines():
         line = line.strip()
         if line.startswith("(") and line.endswith(")"):
             name, *args = line[1:-1].split()
@@ -354,29 +368,159 @@ def check(instance: Instance, sample: Sample, task: Task, who: str) -> None:
 
 def run(args: argparse.Namespace, sizes: list[int]) -> list[Row]:
     rows: list[Row] = []
-    planner = make_planner(args.planner)
+    with (
+        make_planner(args.planner) as planner,
+        tempfile.TemporaryDirectory(prefix="demoplan-bench-") as tmp,
+    ):
+        root = Path(tmp)
+        (root / "warm-up").mkdir()
+        warm_up(planner, root / "warm-up", args.timeout)
+        for n in sizes:
+            for goal in GOALS:
+                instance = write_instance(root, n, goal, args.seed)
+                domain = read_domain(instance.domain_file)
+                task = Task(domain, read_problem(instance.problem_file, domain))
+                row = Row(instance, [], [])
+                for _ in range(repeats_for(n, args)):
+                    ours = solve_with_demoplan(instance, planner, args.timeout)
+                    check(instance, ours, task, "demoplan")
+                    row.demoplan.append(ours)
+                    theirs = solve_directly(instance, args.timeout)
+                    check(instance, theirs, task, "direct")
+                    row.direct.append(theirs)
+                rows.append(row)
+                print(progress_line(row), flush=True)
+    return rows
+
+
+# --- cold: a new process for one plan ----------------------------------------------------------
+
+
+@dataclass
+class ColdRow(Row):
+    bytecode: str = ""
+    #: Of demoplan's time, importing the reader and reading the files (a separate process).
+    reading: float = float("nan")
+
+    def cpu(self, samples: list[Sample]) -> float:
+        return self.part(samples, "cpu")
+
+    @property
+    def cpu_ratio(self) -> float:
+        return self.cpu(self.demoplan) / self.cpu(self.direct)
+
+
+def demoplan_command() -> list[str]:
+    """The installed `demoplan` command beside this interpreter, else the same through `-m`."""
+    script = Path(sys.executable).with_name("demoplan")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "demoplan.cli"]
+
+
+def cold_environment(bytecode: str, cache: Path) -> dict[str, str]:
+    env = dict(os.environ)
+    if bytecode == "cached":
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(cache)
+    return env
+
+
+def timed(command: list[str], env: dict[str, str], cwd: Path, timeout: float | None) -> Sample:
+    """Run the command; its wall-clock time, and as part "cpu" the CPU time of it and its
+    children (user + system), which the machine's other load disturbs less."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
     try:
-        with tempfile.TemporaryDirectory(prefix="demoplan-bench-") as tmp:
-            root = Path(tmp)
-            (root / "warm-up").mkdir()
-            warm_up(planner, root / "warm-up", args.timeout)
-            for n in sizes:
-                for goal in GOALS:
-                    instance = write_instance(root, n, goal, args.seed)
-                    domain = read_domain(instance.domain_file)
-                    task = Task(domain, read_problem(instance.problem_file, domain))
-                    row = Row(instance, [], [])
-                    for _ in range(repeats_for(n, args)):
-                        ours = solve_with_demoplan(instance, planner, args.timeout)
-                        check(instance, ours, task, "demoplan")
-                        row.demoplan.append(ours)
-                        theirs = solve_directly(instance, args.timeout)
-                        check(instance, theirs, task, "direct")
-                        row.direct.append(theirs)
-                    rows.append(row)
-                    print(progress_line(row), flush=True)
-    finally:
-        planner.close()
+        done = subprocess.run(
+            command, env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout
+        )
+    except subprocess.TimeoutExpired:
+        return Sample(time.perf_counter() - start, None, error="timeout")
+    seconds = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    sample = Sample(seconds, None, {"cpu": cpu})
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or [""])[-1]
+        sample.error = f"exit code {done.returncode}: {last}"
+    else:
+        sample.steps = read_plan_text(done.stdout)
+    return sample
+
+
+def cold_demoplan(instance: Instance, env: dict[str, str], timeout: float | None) -> Sample:
+    command = [*demoplan_command(), "plan", str(instance.domain_file), str(instance.problem_file)]
+    if timeout is not None:
+        command += ["--timeout", f"{timeout:g}"]
+    return timed(command, env, instance.folder, timeout)
+
+
+def cold_direct(instance: Instance, env: dict[str, str], timeout: float | None) -> Sample:
+    plan_file = instance.folder / "direct.plan"
+    plan_file.unlink(missing_ok=True)
+    sample = timed(driver_command(instance, plan_file), env, instance.folder, timeout)
+    if sample.error or not plan_file.exists():
+        sample.error = sample.error or "no plan file"
+        sample.steps = None
+    else:
+        sample.steps = read_plan(plan_file)
+    return sample
+
+
+_READ_ONLY = """
+import sys, time
+start = time.perf_counter()
+from demoplan.pddl import read_task
+from demoplan.world.cell import cell_vocabulary
+read_task(sys.argv[1], sys.argv[2], cell_vocabulary())
+print(time.perf_counter() - start)
+"""
+
+
+def cold_reading(instance: Instance, env: dict[str, str]) -> float:
+    """Seconds a new process spends importing demoplan's reader and reading both files, as
+    `demoplan plan` does first (timed inside that process)."""
+    command = [sys.executable, "-c", _READ_ONLY, str(instance.domain_file)]
+    command.append(str(instance.problem_file))
+    times = []
+    for _ in range(3):
+        done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)
+        times.append(float(done.stdout))
+    return statistics.median(times)
+
+
+def run_cold(args: argparse.Namespace) -> list[ColdRow]:
+    rows: list[ColdRow] = []
+    with tempfile.TemporaryDirectory(prefix="demoplan-bench-cold-") as tmp:
+        root = Path(tmp)
+        for bytecode in BYTECODE:
+            cache = root / f"bytecode-{bytecode.replace(' ', '-')}"
+            env = cold_environment(bytecode, cache)
+            for n in args.cold_sizes:
+                folder = root / bytecode.replace(" ", "-")
+                folder.mkdir(exist_ok=True)
+                instance = write_instance(folder, n, "random", args.seed)
+                domain = read_domain(instance.domain_file)
+                task = Task(domain, read_problem(instance.problem_file, domain))
+                cold_demoplan(instance, env, args.timeout)  # untimed: fills the cache if any
+                cold_direct(instance, env, args.timeout)
+                row = ColdRow(instance, [], [], bytecode)
+                for _ in range(args.cold_repeats):
+                    ours = cold_demoplan(instance, env, args.timeout)
+                    check(instance, ours, task, "demoplan")
+                    row.demoplan.append(ours)
+                    theirs = cold_direct(instance, env, args.timeout)
+                    check(instance, theirs, task, "direct")
+                    row.direct.append(theirs)
+                row.reading = cold_reading(instance, env)
+                rows.append(row)
+                print(
+                    f"cold n={n:>3} bytecode {bytecode:<12} demoplan plan "
+                    f"{row.demoplan_seconds:7.3f} s  driver {row.direct_seconds:7.3f} s  "
+                    f"ratio {row.ratio:5.2f} (CPU {row.cpu_ratio:5.2f}; reading "
+                    f"{row.reading:.3f} s)"
+                    + (f"  ERRORS: {'; '.join(row.errors())}" if row.errors() else ""),
+                    flush=True,
+                )
     return rows
 
 
@@ -452,6 +596,30 @@ def verdicts(rows: list[Row]) -> list[Verdict]:
     ]
 
 
+def cold_verdicts(rows: list[ColdRow]) -> list[Verdict]:
+    results = []
+    for bytecode in BYTECODE:
+        mine = [r for r in rows if r.bytecode == bytecode]
+        if not mine:
+            continue
+        over = [r for r in mine if not r.ratio <= MAX_COLD_RATIO]
+        worst = max(mine, key=lambda r: r.ratio)
+        detail = f"highest: {worst.ratio:.2f} at n={worst.instance.n}"
+        if over:
+            detail += "; over the target: " + ", ".join(
+                f"n={r.instance.n} ({r.ratio:.2f})" for r in over
+            )
+        results.append(
+            Verdict(
+                f"cold `demoplan plan` / cold driver ≤ {MAX_COLD_RATIO:g} (median wall clock) at "
+                f"every n, bytecode {bytecode}",
+                not over and not any(r.errors() for r in mine),
+                detail,
+            )
+        )
+    return results
+
+
 def cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -489,7 +657,72 @@ def command_line() -> str:
     return shlex.join(argv)
 
 
-def markdown(rows: list[Row], args: argparse.Namespace, sizes: list[int], started: str) -> str:
+def cold_markdown(rows: list[ColdRow], args: argparse.Namespace) -> list[str]:
+    if not rows:
+        return []
+    bytecode_now = (
+        "PYTHONDONTWRITEBYTECODE=1 here, so demoplan's modules (an editable install, never "
+        "compiled by pip) are compiled on every run, while pip compiled the driver's at install"
+        if os.environ.get("PYTHONDONTWRITEBYTECODE")
+        else "bytecode written and read as Python does by default"
+    )
+    lines = [
+        "",
+        "### Cold: a new process for one plan",
+        "",
+        f"`{shlex.join(['demoplan', 'plan', 'DOMAIN', 'PROBLEM'])}` (run as "
+        f"`{shlex.join(demoplan_command())}`) against "
+        f"`fast-downward.py --alias {SATISFICING_ALIAS}` on the same files, each a new process "
+        "as from a shell, alternately, "
+        f"{args.cold_repeats} times each; random goal. demoplan's time covers starting Python, "
+        "its imports, reading and checking both files, translating (in that process: a one-shot "
+        "call starts no helper), the search binary and validating the plan; the driver's covers "
+        "starting Python, the driver, the translator as a second Python process and the search "
+        "binary. Bytecode *as installed*: the environment as it is "
+        f"({bytecode_now}). *Cached*: both commands' bytecode kept in a fresh "
+        "`PYTHONPYCACHEPREFIX` filled by an untimed first run of each, as after any first run "
+        "of an ordinary installation. CPU is user + system time of the process and its children "
+        "(medians). *Of which reading*: a new process importing demoplan's PDDL reader and "
+        "reading both files, timed inside it (median of 3), the part of `demoplan plan` before "
+        "any planning.",
+        "",
+        "| n | bytecode | demoplan plan s | of which reading s | driver s | ratio "
+        "| demoplan CPU s | driver CPU s | CPU ratio | demoplan length | driver length |",
+        "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for row in rows:
+        lines.append(
+            f"| {row.instance.n} | {row.bytecode} | {fmt_seconds(row.demoplan_seconds)} "
+            f"| {fmt_seconds(row.reading)} | {fmt_seconds(row.direct_seconds)} | {row.ratio:.2f} "
+            f"| {fmt_seconds(row.cpu(row.demoplan))} | {fmt_seconds(row.cpu(row.direct))} "
+            f"| {row.cpu_ratio:.2f} | {fmt_lengths(Row.lengths(row.demoplan))} "
+            f"| {fmt_lengths(Row.lengths(row.direct))} |"
+        )
+    errors = [(row, e) for row in rows for e in row.errors()]
+    if errors:
+        lines += ["", "Cold failures:", ""]
+        lines += [f"- n={r.instance.n} ({r.bytecode}): {e}" for r, e in errors]
+    return lines
+
+
+def load_note(loads: tuple[float, float]) -> str:
+    text = f"load average (1 min) {loads[0]:.1f} at the start, {loads[1]:.1f} at the end"
+    if max(loads) > 0.5:
+        text += (
+            f" on {os.cpu_count()} cores: other work shared the machine, so compare the "
+            "ratios (each measured side by side) rather than the absolute times"
+        )
+    return text
+
+
+def markdown(
+    rows: list[Row],
+    cold: list[ColdRow],
+    args: argparse.Namespace,
+    sizes: list[int],
+    started: str,
+    loads: tuple[float, float],
+) -> str:
     repeats = sorted({repeats_for(n, args) for n in sizes})
     lines = [
         START,
@@ -497,7 +730,8 @@ def markdown(rows: list[Row], args: argparse.Namespace, sizes: list[int], starte
         "",
         f"- Date (UTC): {started}",
         f"- Command: `{command_line()}`",
-        f"- Machine: {platform.platform()}; CPU: {cpu_model()}; {os.cpu_count()} cores",
+        f"- Machine: {platform.platform()}; CPU: {cpu_model()}; {os.cpu_count()} cores; "
+        f"{load_note(loads)}",
         f"- Python {platform.python_version()}; up-fast-downward {version('up-fast-downward')}; "
         f"pddl {version('pddl')}; demoplan {source_revision()}",
         f"- Planner: demoplan `{args.planner}` (one session for the whole run) against "
@@ -544,8 +778,9 @@ def markdown(rows: list[Row], args: argparse.Namespace, sizes: list[int], starte
     if errors:
         lines += ["", "Failures:", ""]
         lines += [f"- n={r.instance.n} {r.instance.goal}: {e}" for r, e in errors]
+    lines += cold_markdown(cold, args)
     lines += ["", "Targets:", ""]
-    for verdict in verdicts(rows):
+    for verdict in [*verdicts(rows), *cold_verdicts(cold)]:
         lines.append(
             f"- **{'PASS' if verdict.passed else 'FAIL'}** {verdict.name} ({verdict.detail})"
         )
@@ -607,6 +842,16 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--quick", action="store_true", help=f"sizes {QUICK_SIZES} and 2 repeats unless given"
     )
+    parser.add_argument(
+        "--cold-sizes",
+        type=parse_sizes,
+        help=f"numbers of blocks of the cold runs (default {COLD_SIZES}; --quick: "
+        f"{QUICK_COLD_SIZES})",
+    )
+    parser.add_argument(
+        "--cold-repeats", type=int, help="repeats per cold run (default 11; --quick: 3)"
+    )
+    parser.add_argument("--no-cold", action="store_true", help="skip the cold runs")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random goals (default 0)")
     parser.add_argument(
         "--timeout", type=float, default=600.0, help="seconds per solve (default 600)"
@@ -626,7 +871,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         if args.repeats is None:
             args.repeats = 2
     args.sizes = args.sizes or parse_sizes(DEFAULT_SIZES)
-    for name in ("repeats", "repeats_small", "repeats_large"):
+    args.cold_sizes = args.cold_sizes or parse_sizes(QUICK_COLD_SIZES if args.quick else COLD_SIZES)
+    if args.cold_repeats is None:
+        args.cold_repeats = 3 if args.quick else 11
+    for name in ("repeats", "repeats_small", "repeats_large", "cold_repeats"):
         value = getattr(args, name)
         if value is not None and value < 1:
             parser.error(f"--{name.replace('_', '-')} must be at least 1")
@@ -636,11 +884,13 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     started = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    load_at_start = os.getloadavg()[0]
     rows = run(args, args.sizes)
-    results = verdicts(rows)
-    for verdict in results:
+    cold = [] if args.no_cold else run_cold(args)
+    loads = (load_at_start, os.getloadavg()[0])
+    for verdict in [*verdicts(rows), *cold_verdicts(cold)]:
         print(f"{'PASS' if verdict.passed else 'FAIL'}: {verdict.name} ({verdict.detail})")
-    write_section(args.output, markdown(rows, args, args.sizes, started))
+    write_section(args.output, markdown(rows, cold, args, args.sizes, started, loads))
     print(f"wrote {args.output}")
     return 0
 

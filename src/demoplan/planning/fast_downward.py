@@ -4,7 +4,7 @@ Three ways to run it, same answers:
 
 * `session` (default): the translator runs in a long-lived helper process that imported it once;
   the search binary runs per call. A session's first call translates in this process instead
-  (when it can bound the time there, i.e. on the main thread): a helper pays for itself only
+  (on the main thread, where an alarm bounds it): a helper pays for itself only
   from the second call on, and a one-shot command would spend more on starting it than on the
   translation. The helper starts with the second call, or with `warm_up()`.
 * `inprocess`: the translator runs in this process (fastest for tiny tasks; bounded by the
@@ -52,6 +52,8 @@ TRANSLATE_OPTIONS = ("--keep-unreachable-facts",)
 #: The translator makes millions of small objects and little cyclic garbage: collecting the young
 #: generation every 100 000 allocations rather than every 700 saves about a sixth of its time.
 _TRANSLATE_GC_THRESHOLD = 100_000
+#: The translator keeps its options in module globals: one translation at a time per process.
+_TRANSLATING_HERE = threading.Lock()
 MODES = ("session", "inprocess", "driver")
 
 # https://www.fast-downward.org/ExitCodes
@@ -224,15 +226,16 @@ class FastDownward:
     def _translate(
         self, request: tuple[str, str, str, tuple[str, ...]], timeout: float | None
     ) -> str:
-        bounded_here = timeout is None or can_bound_here()
+        here = can_bound_here()
         running = self._worker is not None and self._worker.running
-        if self.mode == "session" and (running or self._calls > 1 or not bounded_here):
+        if self.mode == "session" and (running or self._calls > 1 or not here):
             log: str = self._helper().call(request, timeout)
             return log
-        if timeout is not None and bounded_here:
-            log = within(timeout, translate, request)
-            return log
-        return translate(request)
+        with _TRANSLATING_HERE:
+            if timeout is not None and here:
+                log = within(timeout, translate, request)
+                return log
+            return translate(request)
 
     def _translate_and_search(self, work: Path, optimal: bool, timeout: float | None) -> RawPlan:
         start = time.perf_counter()
