@@ -13,9 +13,11 @@ Run as a script, `python processes.py SCRIPT ARG...` runs the Python script SCRI
 way: the Fast Downward driver, whose translator and search would otherwise outlive it. This module
 imports only the standard library, so that start costs no more than the driver's own.
 
-The parent-death signal is sent when the *thread* that started the child ends. Children started
-for one call end with the call's thread anyway; a planner's helper started from a thread that
-ends before the planner does is ended with it, and the planner's next call starts another.
+The child's setup runs as `preexec_fn`, between fork and exec: two system calls and a check,
+nothing that takes a lock another thread could hold. The parent-death signal is sent when the
+*thread* that started the child ends. Children started for one call end with the call's thread
+anyway; a planner's helper started from a thread that ends before the planner does is ended
+with it, and the planner's next call starts another.
 """
 
 from __future__ import annotations
@@ -119,6 +121,7 @@ def _children() -> dict[int, list[int]]:
 
 
 def descendants(pid: int) -> set[int]:
+    """The processes started by `pid`, by those, and so on (found through /proc)."""
     children = _children()
     found: set[int] = set()
     todo = [pid]
@@ -163,7 +166,8 @@ def end(process: subprocess.Popen[Any]) -> None:
 
 
 def end_descendants_and_exit(code: int) -> None:
-    """End everything this process started, then this process (safe in a signal handler)."""
+    """End everything this process started, then this process (for signal handlers: it does
+    not return, and runs no cleanup that could block)."""
     _end_tree(os.getpid(), include_root=False)
     os._exit(code)
 

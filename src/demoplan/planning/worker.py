@@ -104,10 +104,6 @@ class Worker:
     def running(self) -> bool:
         return self._process is not None and self._process.poll() is None
 
-    @property
-    def pid(self) -> int | None:
-        return self._process.pid if self.running and self._process else None
-
     def start(self) -> None:
         if self.running:
             return
@@ -127,8 +123,8 @@ class Worker:
         self._reaper = weakref.finalize(self, _reap, process, False)
         # Wait until the helper has imported its target, so a call's timeout measures the call.
         assert process.stdout is not None
-        ready, _, _ = select.select([process.stdout], [], [], _START_TIMEOUT)
         try:
+            ready, _, _ = select.select([process.stdout], [], [], _START_TIMEOUT)
             if not ready or _receive(process.stdout) != ("ready",):
                 raise EOFError
         except (EOFError, pickle.UnpicklingError):
@@ -137,6 +133,9 @@ class Worker:
                 f"{self._name} did not start; check the installation with: "
                 f"{sys.executable} -m demoplan.planning.worker {self._target}"
             ) from None
+        except BaseException:  # interrupted while it starts: its "ready" would be taken for a reply
+            self.close(kill=True)
+            raise
 
     def call(self, request: Any, timeout: float | None) -> Any:
         self.start()
