@@ -409,6 +409,11 @@ class ColdRow(Row):
     def cpu_ratio(self) -> float:
         return self.cpu(self.demoplan) / self.cpu(self.direct)
 
+    @property
+    def ratio_without_reading(self) -> float:
+        """An estimate: what the ratio would be if reading the files cost nothing."""
+        return (self.demoplan_seconds - self.reading) / self.direct_seconds
+
 
 def demoplan_command() -> list[str]:
     """The installed `demoplan` command beside this interpreter, else the same through `-m`."""
@@ -684,16 +689,19 @@ def cold_markdown(rows: list[ColdRow], args: argparse.Namespace) -> list[str]:
         "of an ordinary installation. CPU is user + system time of the process and its children "
         "(medians). *Of which reading*: a new process importing demoplan's PDDL reader and "
         "reading both files, timed inside it (median of 3), the part of `demoplan plan` before "
-        "any planning.",
+        "any planning; *ratio without reading* is (demoplan plan − reading) / driver, an "
+        "estimate of the rest of the command against the driver.",
         "",
         "| n | bytecode | demoplan plan s | of which reading s | driver s | ratio "
-        "| demoplan CPU s | driver CPU s | CPU ratio | demoplan length | driver length |",
-        "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| ratio without reading | demoplan CPU s | driver CPU s | CPU ratio | demoplan length "
+        "| driver length |",
+        "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for row in rows:
         lines.append(
             f"| {row.instance.n} | {row.bytecode} | {fmt_seconds(row.demoplan_seconds)} "
             f"| {fmt_seconds(row.reading)} | {fmt_seconds(row.direct_seconds)} | {row.ratio:.2f} "
+            f"| {row.ratio_without_reading:.2f} "
             f"| {fmt_seconds(row.cpu(row.demoplan))} | {fmt_seconds(row.cpu(row.direct))} "
             f"| {row.cpu_ratio:.2f} | {fmt_lengths(Row.lengths(row.demoplan))} "
             f"| {fmt_lengths(Row.lengths(row.direct))} |"

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from demoplan.planning import FastDownward, plan, processes
+from demoplan.planning import FastDownward, Outcome, plan, processes
 from helpers import rearrangement
 
 pytestmark = pytest.mark.skipif(
@@ -333,6 +333,25 @@ def test_a_planner_is_a_context_manager_that_ends_its_helper() -> None:
         assert plan(rearrangement(2), planner).solved
         assert len(children() - before) == 1
     assert children() == before
+
+
+def test_a_sessions_first_call_starts_no_process_but_the_search_its_second_a_helper() -> None:
+    before = children()
+    with FastDownward() as planner:
+        assert plan(rearrangement(3), planner).solved  # translated in this process
+        assert children() == before
+        assert plan(rearrangement(3), planner).solved
+        assert len(children() - before) == 1
+
+
+def test_a_translation_in_this_process_keeps_to_the_timeout_and_leaves_no_alarm() -> None:
+    with FastDownward() as planner:
+        start = time.perf_counter()
+        result = plan(rearrangement(30), planner, timeout=0.2)  # ~2 s of translation
+        assert result.outcome is Outcome.TIMEOUT and "translator did not finish" in result.log
+        assert time.perf_counter() - start < 1.0
+    assert signal.getsignal(signal.SIGALRM) is signal.SIG_DFL
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
 
 
 def test_end_reaches_descendants_that_left_the_process_group(tag: str) -> None:

@@ -301,7 +301,7 @@ def _run(
             text=True,
             cwd=cwd,
         )
-    except OSError as exc:
+    except (OSError, subprocess.SubprocessError) as exc:
         raise PlanningError(f"cannot run Fast Downward ({command[0]}): {exc}") from None
     try:
         output, _ = process.communicate(timeout=timeout)

@@ -117,7 +117,7 @@ class Worker:
                 stdout=subprocess.PIPE,
                 stderr=subprocess.DEVNULL,
             )
-        except OSError as exc:
+        except (OSError, subprocess.SubprocessError) as exc:
             raise PlanningError(f"{self._name} could not be started: {exc}") from None
         self._process = process
         self._reaper = weakref.finalize(self, _reap, process, False)
