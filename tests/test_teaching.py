@@ -91,9 +91,7 @@ def test_moving_a_block_off_another_learns_the_stack(
     assert "the green block is on the red block" in view.needs
 
 
-def test_the_same_move_in_the_symbolic_world_has_the_same_roles(
-    planner: Planner, scene: Scene
-) -> None:
+def test_the_same_move_in_the_symbolic_world_has_the_same_roles(planner: Planner, scene: Scene) -> None:
     stacked = scene.with_blocks(Block("red", zone="D"), Block("green", on="red_block"))
     bench = Workbench(SymbolicWorld(stacked), planner)
     bench.load_scene(stacked)
