@@ -666,8 +666,8 @@ def cold_markdown(rows: list[ColdRow], args: argparse.Namespace) -> list[str]:
     if not rows:
         return []
     bytecode_now = (
-        "PYTHONDONTWRITEBYTECODE=1 here, so demoplan's modules (an editable install, never "
-        "compiled by pip) are compiled on every run, while pip compiled the driver's at install"
+        "PYTHONDONTWRITEBYTECODE=1 here: demoplan's modules, an editable install that pip "
+        "never compiled, are compiled on every run, while pip compiled the driver's at install"
         if os.environ.get("PYTHONDONTWRITEBYTECODE")
         else "bytecode written and read as Python does by default"
     )
