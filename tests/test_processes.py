@@ -14,6 +14,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
 import uuid
@@ -122,10 +123,11 @@ def hard_task(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return write_hard_task(tmp_path_factory.mktemp("hard"))
 
 
-def start(command: list[str], tag: str) -> subprocess.Popen[str]:
+def start(command: list[str], tag: str, cwd: Path | None = None) -> subprocess.Popen[str]:
     # A session of its own, as a shell gives a foreground job: Ctrl-C goes to its whole group.
     return subprocess.Popen(
         command,
+        cwd=cwd,
         env=environment(tag),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -198,15 +200,23 @@ planner.solve(domain, problem, optimal=False, timeout=600)
     ],
 )
 def test_a_helper_and_all_it_started_end_when_its_parent_is_killed(
-    planner: str, hard_task: tuple[Path, Path], tag: str
+    planner: str, hard_task: tuple[Path, Path], tag: str, tmp_path: Path
 ) -> None:
+    helpers_before = helper_folders()
     script = SCRIPT.format(planner=planner)
-    parent = start([sys.executable, "-c", script, *map(str, hard_task)], tag)
+    parent = start([sys.executable, "-c", script, *map(str, hard_task)], tag, cwd=tmp_path)
     assert wait_until(lambda: searching(tag), 60), "the search never started"
     assert len(survivors(tag, parent)) >= 2  # the helper and the search, at least
     parent.kill()
     parent.communicate(timeout=30)
     assert wait_until(lambda: not tagged(tag), END_WITHIN), tagged(tag)
+    # Nothing left behind in the caller's folder (the driver's output.sas) or in the helper's.
+    assert list(tmp_path.iterdir()) == []
+    assert helper_folders() <= helpers_before
+
+
+def helper_folders() -> set[Path]:
+    return set(Path(tempfile.gettempdir()).glob("demoplan-helper-*"))
 
 
 @pytest.mark.slow

@@ -165,10 +165,15 @@ def end(process: subprocess.Popen[Any]) -> None:
     process.wait()
 
 
+def end_descendants() -> None:
+    """End everything this process started (and what that started)."""
+    _end_tree(os.getpid(), include_root=False)
+
+
 def end_descendants_and_exit(code: int) -> None:
     """End everything this process started, then this process (for signal handlers: it does
     not return, and runs no cleanup that could block)."""
-    _end_tree(os.getpid(), include_root=False)
+    end_descendants()
     os._exit(code)
 
 

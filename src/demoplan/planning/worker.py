@@ -17,10 +17,12 @@ import importlib
 import os
 import pickle
 import select
+import shutil
 import signal
 import struct
 import subprocess
 import sys
+import tempfile
 import time
 import traceback
 import weakref
@@ -35,6 +37,7 @@ _HEADER = struct.Struct("!Q")
 _START_TIMEOUT = 120.0
 #: Seconds a closed helper gets to finish on its own before it is killed.
 _CLOSE_TIMEOUT = 5.0
+_WORKDIR_PREFIX = "demoplan-helper-"
 
 
 def _send(stream: IO[bytes], message: Any) -> None:
@@ -63,8 +66,18 @@ def _helper_bound(timeout: float | None) -> float | None:
     return None if timeout is None else timeout + max(1.0, 0.1 * timeout)
 
 
-def _reap(process: subprocess.Popen[bytes], kill: bool) -> None:
-    """End a helper: let it finish on end of input, or kill it and what it started."""
+def _environment() -> dict[str, str]:
+    """This process's environment, with PYTHONPATH made absolute: the helper runs elsewhere."""
+    env = dict(os.environ)
+    if env.get("PYTHONPATH"):
+        paths = env["PYTHONPATH"].split(os.pathsep)
+        env["PYTHONPATH"] = os.pathsep.join(os.path.abspath(p or os.curdir) for p in paths)
+    return env
+
+
+def _reap(process: subprocess.Popen[bytes], kill: bool, workdir: str) -> None:
+    """End a helper: let it finish on end of input, or kill it and what it started; remove
+    its working directory."""
     if not kill:
         with contextlib.suppress(OSError):
             if process.stdin:
@@ -79,6 +92,13 @@ def _reap(process: subprocess.Popen[bytes], kill: bool) -> None:
         with contextlib.suppress(OSError):
             if stream:
                 stream.close()
+    _remove(workdir)
+
+
+def _remove(workdir: str | None) -> None:
+    # Only a directory made for a helper: never what someone passed by hand.
+    if workdir and os.path.basename(workdir).startswith(_WORKDIR_PREFIX):
+        shutil.rmtree(workdir, ignore_errors=True)
 
 
 class Worker:
@@ -93,6 +113,7 @@ class Worker:
         self._name = name
         self._process: subprocess.Popen[bytes] | None = None
         self._reaper: weakref.finalize[..., Worker] | None = None
+        self._workdir = ""
 
     def __enter__(self) -> Self:
         return self
@@ -109,18 +130,24 @@ class Worker:
             return
         if self._process is not None:  # it died (or its starting thread ended): reap it
             self.close(kill=True)
+        # A working directory of its own: what an engine leaves there when it is killed (the
+        # Fast Downward driver's output.sas) goes with it, not into the caller's.
+        workdir = tempfile.mkdtemp(prefix=_WORKDIR_PREFIX)
         try:
             process = processes.start(
-                [sys.executable, "-m", "demoplan.planning.worker", self._target],
+                [sys.executable, "-m", "demoplan.planning.worker", self._target, workdir],
                 on_parent_death=signal.SIGTERM,
                 stdin=subprocess.PIPE,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.DEVNULL,
+                cwd=workdir,
+                env=_environment(),
             )
         except (OSError, subprocess.SubprocessError) as exc:
+            _remove(workdir)
             raise PlanningError(f"{self._name} could not be started: {exc}") from None
-        self._process = process
-        self._reaper = weakref.finalize(self, _reap, process, False)
+        self._process, self._workdir = process, workdir
+        self._reaper = weakref.finalize(self, _reap, process, False, workdir)
         # Wait until the helper has imported its target, so a call's timeout measures the call.
         assert process.stdout is not None
         try:
@@ -170,17 +197,19 @@ class Worker:
         if reaper is not None:
             reaper.detach()
         if process is not None:
-            _reap(process, kill)
+            _reap(process, kill, self._workdir)
 
 
-def _overrun(number: int, frame: object) -> None:
-    processes.end_descendants_and_exit(128 + number)
+def serve(spec: str, workdir: str | None = None) -> None:
+    def end(number: int, frame: object) -> None:
+        # SIGTERM: the caller has died. SIGALRM: a call ran past its bound, and the caller has
+        # not ended it (stopped, hung). Either way: what the target started, then this process.
+        processes.end_descendants()
+        _remove(workdir)
+        os._exit(128 + number)
 
-
-def serve(spec: str) -> None:
-    # The caller ends this process with SIGTERM when it dies; end what the target started too.
-    processes.protect()
-    signal.signal(signal.SIGALRM, _overrun)
+    signal.signal(signal.SIGTERM, end)
+    signal.signal(signal.SIGALRM, end)
     # The protocol owns the real stdout; anything the target prints goes to stderr instead.
     protocol = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
@@ -192,7 +221,6 @@ def serve(spec: str) -> None:
             request, bound = _receive(requests)
         except EOFError:
             return
-        # A call past its bound ends the helper even when the caller cannot (stopped, hung).
         signal.setitimer(signal.ITIMER_REAL, bound or 0)
         try:
             reply: tuple[str, ...] = ("ok", target(request))
@@ -204,4 +232,4 @@ def serve(spec: str) -> None:
 
 
 if __name__ == "__main__":
-    serve(sys.argv[1])
+    serve(*sys.argv[1:3])
