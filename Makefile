@@ -23,6 +23,8 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e ".[dev]"
+	@# Bytecode up front: a one-shot command should not compile demoplan on every run.
+	$(BIN)/python -m compileall -q src
 	$(BIN)/python -m demoplan.robots.assets
 	touch $(STAMP)
 

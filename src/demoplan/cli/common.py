@@ -90,6 +90,7 @@ def run_within_timeout(args: argparse.Namespace) -> int:
 
     args.started = time.monotonic()
     previous = signal.signal(signal.SIGALRM, expire)
+    args.previous_alarm = previous
     signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
         return int(args.run(args))
@@ -110,4 +111,6 @@ def remaining(args: argparse.Namespace) -> float:
     if started is None:
         return float(args.timeout)
     signal.setitimer(signal.ITIMER_REAL, 0)
+    # The alarm is the planner's again (an in-process translation bounds itself with it).
+    signal.signal(signal.SIGALRM, args.previous_alarm)
     return max(float(args.timeout) - (time.monotonic() - started), 0.001)
