@@ -8,7 +8,7 @@ shelf behind the robot, so switching scenes with the same zones needs no rebuild
 from __future__ import annotations
 
 import time as wallclock
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -290,9 +290,13 @@ class SimulatedCell:
                 if elapsed > duration + 6.0:
                     raise MotionFailed(f"the arm did not settle at {goal.round(3).tolist()}")
 
-    def put_block(self, name: str, x: float, y: float, z: float | None = None) -> None:
-        """A person's hand: set a block down at (x, y) on whatever is there, and let it settle.
-        The scene's record of where blocks started is not changed."""
+    def put_block(
+        self, name: str, x: float, y: float, z: float | None = None, settle: bool = True
+    ) -> None:
+        """A person's hand: set a block down at (x, y) on whatever is there, and let it settle
+        (without `settle`, the physics goes on as it was: for a hand that acts while the arm is
+        moving, from a control-step listener). The scene's record of where blocks started is
+        not changed."""
         import mujoco
 
         size = self.scene.block(name).size
@@ -307,7 +311,18 @@ class SimulatedCell:
         self.data.qpos[adr : adr + 7] = [x, y, z, 1, 0, 0, 0]
         self.data.qvel[self.model.jnt_dofadr[self.model.joint(f"block_{name}_free").id] :][:6] = 0
         mujoco.mj_forward(self.model, self.data)
-        self.advance(0.3)
+        if settle:
+            self.advance(0.3)
+
+    def body_poses(self, names: Sequence[str]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """World positions and quaternions (w, x, y, z) of named bodies, for drawing them."""
+        return [
+            (
+                self.data.xpos[self.model.body(n).id].copy(),
+                self.data.xquat[self.model.body(n).id].copy(),
+            )
+            for n in names
+        ]
 
     def put_stranger(self, x: float, y: float) -> str:
         """A person sets down an object the scene does not list (one of the cell's spare blocks,
