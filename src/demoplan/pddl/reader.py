@@ -131,11 +131,7 @@ def read_task(
     unknown objects or predicates is reported on its line, with the known names."""
     domain = read_domain(domain_path, language)
     problem = read_problem(problem_path, domain)
-    try:
-        with no_gc():
-            return Task(domain, problem)
-    except DemoplanError as exc:  # the problem reader checks all of this, on its lines
-        raise InputError(problem_path, None, str(exc)) from None
+    return Task(domain, problem, checked=True)  # read_problem checked it all, on its lines
 
 
 # --- shared ------------------------------------------------------------------------------------
@@ -150,6 +146,8 @@ class _Reader:
         self.path = path
         #: The line of a '(' never closed: reported when nothing more precise is found.
         self.unclosed: int | None = None
+        #: Names found valid (whatever they name): each distinct name is checked once.
+        self._valid_names: set[str] = set()
 
     def finish(self) -> None:
         if self.unclosed is not None:
@@ -187,10 +185,14 @@ class _Reader:
         return first, name, header.line
 
     def name_ok(self, name: str, kind: str, line: int) -> str:
+        if name in self._valid_names:
+            return name
         try:
-            return check_name(name, kind)
+            check_name(name, kind)
         except DemoplanError as exc:
             self.fail(line, str(exc))
+        self._valid_names.add(name)
+        return name
 
     def sections(self, top: SList, allowed: tuple[str, ...]) -> Iterator[tuple[str, SList]]:
         """The `(:keyword ...)` sections after the header, each with its lower-cased keyword."""
@@ -305,20 +307,23 @@ class _Formula:
         stack: list[tuple[SExpr, int]] = [(expr, line)]
         while stack:
             item, at = stack.pop()
-            if isinstance(item, str):
+            if type(item) is str:
                 self.reader.fail(
                     at, f"expected a literal like (predicate arg ...) in {self.part}, {_got(item)}"
                 )
-            if not item.items:
+            assert isinstance(item, SList)
+            items = item.items
+            if not items:
                 continue  # `()`: the empty conjunction
-            head = item.head()
+            first = items[0]
+            head = first.lower() if type(first) is str else ""
             if head == "and":
-                stack.extend(reversed(list(zip(item.items[1:], item.lines[1:], strict=True))))
+                stack.extend(reversed(list(zip(items[1:], item.lines[1:], strict=True))))
                 continue
             if head == "not":
-                if len(item.items) != 2 or not isinstance(item.items[1], SList):
+                if len(items) != 2 or type(items[1]) is not SList:
                     self.reader.fail(at, f"expected (not (predicate arg ...)) in {self.part}")
-                inner = item.items[1]
+                inner = items[1]
                 assert isinstance(inner, SList)
                 inner_head = inner.head()
                 if inner_head in ("and", "not") or inner_head in _CONSTRUCTS:
@@ -355,7 +360,17 @@ class _DomainReader(_Reader):
         self.declared = _Declared()
         self.requirements_: set[str] = set()
         self._action_lines: dict[str, int] = {}
-        self._accepts: dict[str, tuple[frozenset[str], ...]] | None = None
+        #: Parameters made so far, shared between the actions that have the same one, and the
+        #: parameter lists of one line read so far, by their text (each is read once).
+        self._params: dict[tuple[str, str], Param] = {}
+        self._param_lists: dict[str, list[Param]] = {}
+        #: Atoms of one line already read under the same parameters, by the parameters (name,
+        #: type) and the atom's text: atoms that repeat from action to action are read once.
+        self._atoms: dict[tuple[tuple[tuple[str, str], ...], str], Atom] = {}
+        #: Per lower-cased predicate: its spelling and the types each argument accepts; and the
+        #: constants as terms. Both are set once the declarations are read.
+        self._signatures: dict[str, tuple[str, tuple[frozenset[str], ...]]] = {}
+        self._constant_terms: dict[str, tuple[str, str]] = {}
 
     def read(self, text: str) -> Domain:
         top, name, _ = self.top(text, "domain")
@@ -396,13 +411,23 @@ class _DomainReader(_Reader):
         self.types(types)
         vocabulary = self.vocabulary(predicates)
         self.constants(constants)
+        self._signatures = {
+            key: (p.name, vocabulary.accepted_types(p.name) or ())
+            for key, (p, _) in self.declared.predicates.items()
+        }
+        self._constant_terms = {k: (n, t) for k, (n, t, _) in self.declared.constants.items()}
         operators = [self.action(section, vocabulary) for section in actions]
         consts = {n: t for n, t, _ in self.declared.constants.values()}
         self.finish()
-        try:
-            return Domain(name, vocabulary, tuple(operators), consts, frozenset(self.requirements_))
-        except DemoplanError as exc:  # every check above has a line; this is a safety net
-            self.fail(top.line, str(exc))
+        # Every check of the constructors has been made above, each error on its line.
+        return Domain(
+            name,
+            vocabulary,
+            tuple(operators),
+            consts,
+            frozenset(self.requirements_),
+            checked=True,
+        )
 
     # -- declarations
 
@@ -493,7 +518,11 @@ class _DomainReader(_Reader):
             if name.lower() in seen:
                 self.fail(line, f"{where} repeats the parameter '{variable}'")
             seen[name.lower()] = line
-            params.append(Param(name, self.type_name(type_, type_line, where)))
+            type_name = self.type_name(type_, type_line, where)
+            param = self._params.get((name, type_name))
+            if param is None:
+                param = self._params[name, type_name] = Param(name, type_name)
+            params.append(param)
         return params
 
     def constants(self, section: SList | None) -> None:
@@ -549,29 +578,38 @@ class _DomainReader(_Reader):
             value, line = parts[":parameters"]
             if not isinstance(value, SList):
                 self.fail(line, f"expected a list of ?parameters after :parameters, got '{value}'")
-            params = self.params(value.items, value.lines, where)
+            if value.text is not None and value.text in self._param_lists:
+                params = self._param_lists[value.text]
+            else:
+                params = self.params(value.items, value.lines, where)
+                if value.text is not None:
+                    self._param_lists[value.text] = params
         terms = self.terms(params)
+        signature = tuple([(p.name, p.type) for p in params])
         pre: list[Literal] = []
         if ":precondition" in parts:
-            pre = self.conjunction(*parts[":precondition"], vocabulary, terms, where, False)
+            pre = self.conjunction(
+                *parts[":precondition"], vocabulary, terms, signature, where, False
+            )
         effects: list[Literal] = []
         if ":effect" in parts:
-            effects = self.conjunction(*parts[":effect"], vocabulary, terms, where, True)
-        try:
-            return Operator(
-                name,
-                tuple(params),
-                frozenset(pre),
-                frozenset(lit.atom for lit in effects if lit.positive),
-                frozenset(lit.atom for lit in effects if not lit.positive),
-            )
-        except DemoplanError as exc:
-            self.fail(section.line, str(exc))
+            effects = self.conjunction(*parts[":effect"], vocabulary, terms, signature, where, True)
+        # The name, its parameters and every term of its literals have been checked above.
+        return Operator(
+            name,
+            tuple(params),
+            frozenset(pre),
+            frozenset([lit.atom for lit in effects if lit.positive]),
+            frozenset([lit.atom for lit in effects if not lit.positive]),
+            checked=True,
+        )
 
     def terms(self, params: list[Param]) -> dict[str, tuple[str, str]]:
         """Lower-cased term → (spelling, type): the constants and the action's variables."""
-        terms = {k: (n, t) for k, (n, t, _) in self.declared.constants.items()}
-        terms.update({p.variable.lower(): (p.variable, p.type) for p in params})
+        terms = dict(self._constant_terms)
+        for p in params:
+            variable = p.variable
+            terms[variable.lower()] = (variable, p.type)
         return terms
 
     def conjunction(
@@ -580,43 +618,63 @@ class _DomainReader(_Reader):
         line: int,
         vocabulary: Vocabulary,
         terms: Mapping[str, tuple[str, str]],
+        signature: tuple[tuple[str, str], ...],
         where: str,
         effect: bool,
     ) -> list[Literal]:
+        """The literals of a precondition or effect. `terms` are the constants and the action's
+        parameters, which `signature` (each parameter's name and type) identifies."""
         part = f"the effect of {where}" if effect else f"the precondition of {where}"
-        typing = {spelling: type_ for spelling, type_ in terms.values()}
+        atoms, signatures = self._atoms, self._signatures
+        negation_ok = effect or "negative-preconditions" in self.requirements_
+        typing: dict[str, str] | None = None
         literals = []
         for positive, atom_list, at in _Formula(self, part, effect).literals(expr, line):
+            text = atom_list.text
+            atom = atoms.get((signature, text)) if text else None
+            if atom is None and text:
+                # The common case in a few lookups: a declared predicate over terms of its
+                # types, on one line. Anything else takes the long way, which says what is wrong.
+                words: list[str] = atom_list.items  # type: ignore[assignment]  # text is set
+                found = signatures.get(words[0].lower()) if words else None
+                if found is not None and len(words) == len(found[1]) + 1:
+                    args = []
+                    for word, accepted in zip(words[1:], found[1], strict=True):
+                        term = terms.get(word.lower())
+                        if term is None or term[1] not in accepted:
+                            break
+                        args.append(term[0])
+                    else:
+                        atom = atoms[signature, text] = Atom(found[0], tuple(args))
+            if atom is not None:
+                if not positive and not negation_ok:
+                    self.fail(
+                        at,
+                        "'(not ...)' needs :negative-preconditions; add it to the domain's "
+                        ":requirements",
+                    )
+                literals.append(Literal(atom, positive))
+                continue
             atom = self.atom(atom_list, at, terms, where, vocabulary)
             if atom.predicate == EQUALITY:
                 if effect:
                     self.fail(at, f"{where} has an equality in its effect")
                 if "equality" not in self.requirements_:
                     self.fail(at, "'(= ...)' needs :equality; add it to the domain's :requirements")
-            elif not positive and not effect and "negative-preconditions" not in self.requirements_:
+            elif not positive and not negation_ok:
                 self.fail(
                     at,
                     "'(not ...)' needs :negative-preconditions; add it to the domain's "
                     ":requirements",
                 )
-            if not self.well_typed(atom, typing, vocabulary):
-                try:
-                    vocabulary.check_atom(atom, typing, where)
-                except DemoplanError as exc:
-                    self.fail(at, str(exc))
+            if typing is None:
+                typing = {spelling: type_ for spelling, type_ in terms.values()}
+            try:
+                vocabulary.check_atom(atom, typing, where)
+            except DemoplanError as exc:
+                self.fail(at, str(exc))
             literals.append(Literal(atom, positive))
         return literals
-
-    def well_typed(self, atom: Atom, typing: Mapping[str, str], vocabulary: Vocabulary) -> bool:
-        """Whether the atom's arguments have the predicate's types (a table lookup each)."""
-        if atom.predicate == EQUALITY:
-            return len(atom.args) == 2
-        if self._accepts is None:
-            self._accepts = _accepted_types(vocabulary)
-        accepts = self._accepts.get(atom.predicate)
-        if accepts is None or len(accepts) != len(atom.args):
-            return False
-        return all(typing.get(a) in ok for a, ok in zip(atom.args, accepts, strict=True))
 
     def atom(
         self,
@@ -671,37 +729,31 @@ def known_names(names: Iterable[str], most: int = 20) -> str:
     return f"{', '.join(listing[:most])}, ... ({len(listing) - most} more)"
 
 
-def _accepted_types(vocabulary: Vocabulary) -> dict[str, tuple[frozenset[str], ...]]:
-    """Per predicate, the types each argument may have (the parameter's type and its
-    subtypes), computed once from the type hierarchy."""
-    below: dict[str, set[str]] = {ROOT_TYPE: {ROOT_TYPE}}
-    for name in vocabulary.types:
-        below.setdefault(name, set())
-        for ancestor in vocabulary.ancestors(name):
-            below.setdefault(ancestor, set()).add(name)
-    below[ROOT_TYPE] |= set(vocabulary.types)
-    return {
-        p.name: tuple(frozenset(below.get(x.type, {x.type})) for x in p.params)
-        for p in vocabulary.predicates.values()
-    }
-
-
 class AtomReader:
     """Ground atoms from lists of names, resolved to the declared spelling (case-insensitively)
     and checked against the predicates and the objects' types.
 
-    Lookup tables are built once; each distinct atom is checked once and then shared, so a
-    trajectory of thousands of states costs a dictionary lookup per repeated atom."""
+    Lookup tables are built once. With `share`, each distinct atom is checked once and then
+    shared, so a trajectory of thousands of states costs a dictionary lookup per repeated atom;
+    without it (a problem's atoms are distinct), nothing is kept."""
 
-    def __init__(self, path: Path, vocabulary: Vocabulary, objects: Mapping[str, str]) -> None:
+    def __init__(
+        self, path: Path, vocabulary: Vocabulary, objects: Mapping[str, str], share: bool = True
+    ) -> None:
         self.path = path
         self.vocabulary = vocabulary
         self.objects = {name.lower(): (name, type_) for name, type_ in objects.items()}
+        #: The same, also under each name's own spelling (found without lower-casing it).
+        self.spelled = {**{obj[0]: obj for obj in self.objects.values()}, **self.objects}
         self.predicates = {name.lower(): p for name, p in vocabulary.predicates.items()}
-        accepts = _accepted_types(vocabulary)
-        #: Per lower-cased predicate: its spelling and the object types each argument accepts.
-        self.signatures = {name.lower(): (name, accepts[name]) for name in vocabulary.predicates}
-        self.cache: dict[object, Atom] = {}
+        #: Per predicate, lower-cased and as spelled: its spelling and the object types each
+        #: argument accepts.
+        signatures = {
+            name.lower(): (name, vocabulary.accepted_types(name) or ())
+            for name in vocabulary.predicates
+        }
+        self.signatures = {**{s[0]: s for s in signatures.values()}, **signatures}
+        self.cache: dict[object, Atom] | None = {} if share else None
 
     def object(self, word: str, line: int, where: str) -> tuple[str, str]:
         found = self.objects.get(word.lower())
@@ -712,33 +764,38 @@ class AtomReader:
 
     def atom(self, expr: SList, line: int, where: str) -> Atom:
         """The atom a list of names stands for; an `InputError` on `line` when it is wrong."""
-        key: object = expr.text if expr.text is not None else tuple(expr.items)
         cache = self.cache
-        found = cache.get(key)
-        if found is not None:
-            return found
-        # The common case in a few dictionary lookups; anything unusual takes the long way,
-        # which says what is wrong.
-        words = expr.items
-        head = words[0] if words else None
-        signature = self.signatures.get(head.lower()) if isinstance(head, str) else None
+        if cache is not None:
+            key: object = expr.text if expr.text is not None else tuple(expr.items)
+            found = cache.get(key)
+            if found is not None:
+                return found
+        # The common case in a few dictionary lookups: a list of names on one line. Anything
+        # unusual takes the long way, which says what is wrong.
+        words: list[str] = expr.items  # type: ignore[assignment]  # when text is set
+        signature = None
+        if expr.text and words:
+            head = words[0]
+            signature = self.signatures.get(head) or self.signatures.get(head.lower())
         if signature is not None and len(words) == len(signature[1]) + 1:
-            objects = self.objects
+            spelled, objects = self.spelled, self.objects
             names = []
             i = 1
             for accepted in signature[1]:
                 word = words[i]
-                obj = objects.get(word.lower()) if isinstance(word, str) else None
+                obj = spelled.get(word) or objects.get(word.lower())
                 if obj is None or obj[1] not in accepted:
                     break
                 names.append(obj[0])
                 i += 1
             else:
                 atom = Atom(signature[0], tuple(names))
-                cache[key] = atom
+                if cache is not None:
+                    cache[key] = atom
                 return atom
         atom = self._check(expr, line, where)
-        cache[key] = atom
+        if cache is not None:
+            cache[key] = atom
         return atom
 
     def _check(self, expr: SList, line: int, where: str) -> Atom:
@@ -886,7 +943,9 @@ class _ProblemReader(_Reader):
     def atoms(self, objects: Mapping[str, str]) -> AtomReader | None:
         if self.domain is None:
             return None
-        return AtomReader(self.path, self.domain.vocabulary, {**self.domain.constants, **objects})
+        return AtomReader(
+            self.path, self.domain.vocabulary, {**self.domain.constants, **objects}, share=False
+        )
 
     def init(self, section: SList, atoms: AtomReader | None) -> frozenset[Atom]:
         read = atoms.atom if atoms is not None else self.plain_atom

@@ -16,8 +16,9 @@ from pathlib import Path
 
 from demoplan.errors import InputError
 
-#: A list of symbols only on one line (most atoms: read in one step), a parenthesis, a symbol.
-_TOKEN = re.compile(r"\([^()]*\)|[()]|[^\s()]+")
+#: One token of the whole text: a list of symbols only, on one line (most atoms: read in one
+#: step), a parenthesis, a line break, a comment (to the end of its line) or a symbol.
+_TOKEN = re.compile(r"\([^();\n]*\)|[()\n]|;[^\n]*|[^\s();]+")
 
 
 @contextmanager
@@ -123,10 +124,36 @@ def parse_sexprs_closing(text: str, path: str | Path) -> tuple[list[SExpr], int 
 
     A reader can then look for the place a `)` is missing (a section inside another one) and
     name its line, rather than the line of the `(` that is never closed."""
-    parser = _Parser(path, keep=True)
-    for _ in parser.run(text):
-        pass
-    return parser.top.items, parser.unclosed
+    top = SList(1)
+    current = top
+    items, lines = top.items, top.lines
+    # The lists enclosing the current one.
+    stack: list[SList] = []
+    number = 1
+    for token in _TOKEN.findall(text):
+        first = token[0]
+        if first == "(":
+            if len(token) == 1:
+                new = SList(number)
+                items.append(new)
+                lines.append(number)
+                stack.append(current)
+                current = new
+                items, lines = new.items, new.lines
+            else:
+                items.append(SList(number, token[1:-1]))
+                lines.append(number)
+        elif first == "\n":
+            number += 1
+        elif first == ")":
+            if not stack:
+                raise InputError(path, number, "unexpected ')': no '(' is open here")
+            current = stack.pop()
+            items, lines = current.items, current.lines
+        elif first != ";":
+            items.append(token)
+            lines.append(number)
+    return top.items, current.line if stack else None
 
 
 def stream_items(text: str, path: str | Path) -> Iterator[tuple[SExpr, int]]:
@@ -134,86 +161,69 @@ def stream_items(text: str, path: str | Path) -> Iterator[tuple[SExpr, int]]:
 
     Items are handed over and forgotten, so a long trajectory is read in the memory of one of
     its states. Anything before or after the one list is an error, on its line."""
-    parser = _Parser(path, keep=False)
-    yield from parser.run(text)
-    if parser.unclosed is not None:
-        raise never_closed(path, parser.unclosed)
-    if not parser.top.items:
+    # The innermost list open: None until the top-level list opens. `done` once it has closed.
+    current: SList | None = None
+    done = False
+    # The lists enclosing the current one (empty while the top-level list is the current one,
+    # whose items are handed over rather than kept), and the current one's items and lines.
+    stack: list[SList] = []
+    items: list[SExpr] = []
+    lines: list[int] = []
+    number = 1
+    for token in _TOKEN.findall(text):
+        first = token[0]
+        if first == "\n":
+            number += 1
+            continue
+        if first == ";":
+            continue
+        if done:
+            raise InputError(path, number, "expected nothing after the closing ')' of the list")
+        if first == "(":
+            if len(token) == 1:
+                new = SList(number)
+                if current is None:  # the top-level list
+                    current = new
+                    continue
+                if stack:
+                    items.append(new)
+                    lines.append(number)
+                stack.append(current)
+                current = new
+                items, lines = new.items, new.lines
+            elif current is None:  # a top-level list of symbols: it has no lists to hand over
+                done = True
+            elif stack:
+                items.append(SList(number, token[1:-1]))
+                lines.append(number)
+            else:
+                yield SList(number, token[1:-1]), number
+        elif first == ")":
+            if current is None:
+                raise InputError(path, number, "unexpected ')': no '(' is open here")
+            if not stack:
+                done = True
+                continue
+            closed = current
+            current = stack.pop()
+            if stack:
+                items, lines = current.items, current.lines
+            else:
+                yield closed, closed.line
+        elif current is None:
+            raise InputError(path, number, f"expected '(' starting the list, got '{token}'")
+        elif stack:
+            items.append(token)
+            lines.append(number)
+        else:
+            yield token, number
+    if current is None and not done:
         raise InputError(path, 1, "expected a parenthesised list, found nothing")
+    if current is not None and not done:
+        raise never_closed(path, current.line)  # the innermost list still open
 
 
 def never_closed(path: str | Path, line: int) -> InputError:
     return InputError(
         path, line, "this '(' is never closed: expected ')' before the end of the file"
     )
-
-
-class _Parser:
-    """Builds the lists of a text under `top`. Unless `keep`, the items of the first top-level
-    list are yielded as they close instead of kept, and nothing may follow that list."""
-
-    def __init__(self, path: str | Path, keep: bool) -> None:
-        self.path = path
-        self.keep = keep
-        self.top = SList(1)
-        #: The line of the innermost list still open at the end of the text.
-        self.unclosed: int | None = None
-
-    def run(self, text: str) -> Iterator[tuple[SExpr, int]]:
-        path, keep = self.path, self.keep
-        stack = [self.top]
-        current = self.top
-        items = current.items
-        lines: list[int] = []
-        lines = current._lines if current._lines is not None else lines
-        depth = 0
-        closed_top = False
-        findall = _TOKEN.findall
-        for number, raw in enumerate(text.split("\n"), 1):
-            code = raw.partition(";")[0] if ";" in raw else raw
-            for token in findall(code):
-                if closed_top:
-                    raise InputError(
-                        path, number, "expected nothing after the closing ')' of the list"
-                    )
-                if token[0] == "(":
-                    if token == "(":
-                        new = SList(number)
-                        if keep or depth != 1:
-                            items.append(new)
-                            lines.append(number)
-                        stack.append(new)
-                        current = new
-                        items = new.items
-                        lines = new._lines  # type: ignore[assignment]
-                        depth += 1
-                        continue
-                    flat = SList(number, token[1:-1])
-                    if keep or depth != 1:
-                        items.append(flat)
-                        lines.append(number)
-                    else:
-                        yield flat, number
-                    if depth == 0 and not keep:
-                        closed_top = True
-                elif token == ")":
-                    if depth == 0:
-                        raise InputError(path, number, "unexpected ')': no '(' is open here")
-                    done = stack.pop()
-                    current = stack[-1]
-                    items = current.items
-                    lines = current._lines  # type: ignore[assignment]
-                    depth -= 1
-                    if not keep and depth == 1:
-                        yield done, done.line
-                    elif not keep and depth == 0:
-                        closed_top = True
-                elif not keep and depth == 1:
-                    yield token, number
-                elif not keep and depth == 0:
-                    raise InputError(path, number, f"expected '(' starting the list, got '{token}'")
-                else:
-                    items.append(token)
-                    lines.append(number)
-        if depth:
-            self.unclosed = current.line

@@ -49,10 +49,7 @@ def read_trajectory(
     path = Path(path)
     problem_path = problem_path or companion_problem(path)
     problem = read_problem(problem_path, domain)
-    try:
-        task = Task(domain, problem)
-    except DemoplanError as exc:  # read_problem checked all of this on its lines
-        raise InputError(problem_path, None, str(exc)) from None
+    task = Task(domain, problem, checked=True)  # read_problem checked it all, on its lines
     text = read_text(path, MAX_TRAJECTORY_BYTES, "trajectory")
     with no_gc():
         return _Transitions(task, path).read(text)

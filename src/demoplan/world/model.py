@@ -172,6 +172,12 @@ class Vocabulary:
 
     types: Mapping[str, TypeDef] = field(default_factory=dict)
     predicates: Mapping[str, Predicate] = field(default_factory=dict)
+    # Computed once from the (read-only) fields: each type's chain up to the root type, and per
+    # predicate the types each argument accepts (the parameter's type and all its subtypes).
+    _chains: Mapping[str, tuple[str, ...]] = field(init=False, repr=False, compare=False)
+    _accepts: Mapping[str, tuple[frozenset[str], ...]] = field(
+        init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "types", MappingProxyType(dict(self.types)))
@@ -182,8 +188,17 @@ class Vocabulary:
         for p in self.predicates.values():
             for param in p.params:
                 self.check_type(param.type, f"predicate '{p.name}'")
-        for name in self.types:
-            self.ancestors(name)  # rejects cycles
+        chains = {name: self._chain(name) for name in self.types}  # rejects cycles
+        below: dict[str, set[str]] = {ROOT_TYPE: {ROOT_TYPE, *self.types}}
+        for name, chain in chains.items():
+            for ancestor in chain:
+                below.setdefault(ancestor, set()).add(name)
+        accepts = {
+            p.name: tuple(frozenset(below[x.type]) for x in p.params)
+            for p in self.predicates.values()
+        }
+        object.__setattr__(self, "_chains", MappingProxyType(chains))
+        object.__setattr__(self, "_accepts", MappingProxyType(accepts))
 
     @classmethod
     def of(cls, types: Iterable[TypeDef], predicates: Iterable[Predicate]) -> Vocabulary:
@@ -195,6 +210,10 @@ class Vocabulary:
 
     def ancestors(self, name: str) -> tuple[str, ...]:
         """The type, its parent, ... up to the root type."""
+        chain = self._chains.get(name)
+        return chain if chain is not None else self._chain(name)
+
+    def _chain(self, name: str) -> tuple[str, ...]:
         chain = [name]
         while chain[-1] != ROOT_TYPE:
             parent = self.types[chain[-1]].parent if chain[-1] in self.types else ROOT_TYPE
@@ -205,6 +224,11 @@ class Vocabulary:
 
     def is_subtype(self, sub: str, sup: str) -> bool:
         return sup in self.ancestors(sub)
+
+    def accepted_types(self, predicate: str) -> tuple[frozenset[str], ...] | None:
+        """The types each argument of the predicate accepts (its parameter's type and every
+        subtype of it), or None for a predicate not in the vocabulary."""
+        return self._accepts.get(predicate)
 
     def predicate(self, name: str) -> Predicate:
         try:
@@ -224,6 +248,13 @@ class Vocabulary:
 
         `objects` maps every object and variable that may appear to its type.
         """
+        accepts = self._accepts.get(atom.predicate)
+        if accepts is not None and len(accepts) == len(atom.args):
+            for arg, accepted in zip(atom.args, accepts, strict=True):
+                if objects.get(arg) not in accepted:
+                    break  # the checks below say what is wrong
+            else:
+                return
         if atom.predicate == EQUALITY:
             if len(atom.args) != 2:
                 raise ModelError(f"equality takes two arguments, got {atom}{_at(where)}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import InitVar, dataclass, field, replace
 from types import MappingProxyType
 
 from demoplan.errors import ModelError, UnknownNameError
@@ -22,15 +22,21 @@ from demoplan.world.model import (
 @dataclass(frozen=True)
 class Operator:
     """A lifted action: typed parameters, preconditions (literals, incl. negative and `=`),
-    add and delete effects. Terms that are not `?variables` are constants of the domain."""
+    add and delete effects. Terms that are not `?variables` are constants of the domain.
+
+    `checked=True` says the caller has made the checks of the constructor already (the PDDL
+    reader does, each error on its line), which are then skipped."""
 
     name: str
     params: tuple[Param, ...]
     preconditions: frozenset[Literal] = frozenset()
     add: frozenset[Atom] = frozenset()
     delete: frozenset[Atom] = frozenset()
+    checked: InitVar[bool] = field(default=False, kw_only=True)
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, checked: bool) -> None:
+        if checked:
+            return
         check_name(self.name, "action")
         names = [p.name for p in self.params]
         if len(set(names)) != len(names):
@@ -114,7 +120,8 @@ class GroundAction:
 
 @dataclass(frozen=True)
 class Domain:
-    """A vocabulary, the domain's constants (name → type) and its operators."""
+    """A vocabulary, the domain's constants (name → type) and its operators. `checked=True`
+    skips the constructor's checks, as for `Operator`."""
 
     name: str
     vocabulary: Vocabulary
@@ -122,8 +129,12 @@ class Domain:
     constants: Mapping[str, str] = field(default_factory=dict)
     #: Requirements declared by a domain that was read; written domains derive their own.
     declared_requirements: frozenset[str] = frozenset()
+    checked: InitVar[bool] = field(default=False, kw_only=True)
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, checked: bool) -> None:
+        if checked:
+            object.__setattr__(self, "constants", MappingProxyType(dict(self.constants)))
+            return
         check_name(self.name, "domain")
         object.__setattr__(self, "constants", MappingProxyType(dict(self.constants)))
         names = [o.name for o in self.operators]
@@ -170,12 +181,17 @@ class Problem:
 
 @dataclass(frozen=True)
 class Task:
-    """A domain and a problem checked against each other, ready to ground and plan."""
+    """A domain and a problem checked against each other, ready to ground and plan.
+    `checked=True` says the problem was checked against this domain already (as
+    `read_problem` does), and skips the checks."""
 
     domain: Domain
     problem: Problem
+    checked: InitVar[bool] = field(default=False, kw_only=True)
 
-    def __post_init__(self) -> None:
+    def __post_init__(self, checked: bool) -> None:
+        if checked:
+            return
         vocab = self.domain.vocabulary
         for name, type_ in self.problem.objects.items():
             check_name(name, "object")
@@ -186,10 +202,11 @@ class Task:
                     f"{self.domain.constants[name]} constant in the domain"
                 )
         objects = self.objects
+        check_atom = vocab.check_atom
         for atom in self.problem.init:
-            if not atom.is_ground:
+            if any(arg[:1] == "?" for arg in atom.args):  # not atom.is_ground, inlined
                 raise ModelError(f"initial state atom {atom} has a variable")
-            vocab.check_atom(atom, objects, "the initial state")
+            check_atom(atom, objects, "the initial state")
         for lit in self.problem.goal:
             vocab.check_atom(lit.atom, objects, "the goal")
 
