@@ -59,6 +59,9 @@ _CONSTRUCTS = {
     "<=": "numeric-fluents",
     ">=": "numeric-fluents",
 }
+_NEEDS_NEGATION = "'(not ...)' needs :negative-preconditions; add it to the domain's :requirements"
+#: Heads a literal may not have: connectives and the constructs above.
+_NOT_ATOMS = frozenset({"and", "not", *_CONSTRUCTS})
 _DOMAIN_SECTIONS = (":requirements", ":types", ":constants", ":predicates", ":action")
 _PROBLEM_SECTIONS = (":domain", ":requirements", ":objects", ":init", ":goal", ":metric")
 
@@ -288,10 +291,39 @@ def _unsupported(head: str, part: str, action: str) -> str:
     )
 
 
-@dataclass
-class _Literal:
-    literal: Literal
-    line: int
+def _plain_literals(expr: SExpr, line: int) -> list[tuple[bool, SList, int]] | None:
+    """The literals of the usual formula, an atom or `(and ...)` of atoms and `(not atom)`s,
+    each atom on one line, as `_Formula.literals` gives them; None for any other formula
+    (which `_Formula` then reads, saying what is wrong)."""
+    if type(expr) is not SList:
+        return None
+    items = expr.items
+    if expr.text is not None:  # one atom
+        if not items or items[0].lower() in _NOT_ATOMS:  # type: ignore[union-attr]
+            return None
+        return [(True, expr, line)]
+    first = items[0] if items else None
+    if type(first) is not str or first.lower() != "and":
+        return None
+    out: list[tuple[bool, SList, int]] = []
+    for item, at in zip(items[1:], expr.lines[1:], strict=True):
+        if type(item) is not SList:
+            return None
+        words = item.items
+        if item.text is None:  # (not atom)
+            if len(words) != 2 or type(words[0]) is not str or words[0].lower() != "not":
+                return None
+            item = words[1]
+            if type(item) is not SList or not item.text:
+                return None
+            words = item.items
+            positive = False
+        else:
+            positive = True
+        if not words or words[0].lower() in _NOT_ATOMS:  # type: ignore[union-attr]
+            return None
+        out.append((positive, item, at))
+    return out
 
 
 class _Formula:
@@ -364,12 +396,15 @@ class _DomainReader(_Reader):
         #: parameter lists of one line read so far, by their text (each is read once).
         self._params: dict[tuple[str, str], Param] = {}
         self._param_lists: dict[str, list[Param]] = {}
-        #: Atoms of one line already read under the same parameters, by the parameters (name,
-        #: type) and the atom's text: atoms that repeat from action to action are read once.
-        self._atoms: dict[tuple[tuple[tuple[str, str], ...], str], Atom] = {}
+        #: Literals of one line already read under the same parameters (name and type of each,
+        #: numbered), by that number, the atom's text and the sign: literals that repeat from
+        #: action to action are read once. And the terms of each parameter list.
+        self._signatures_seen: dict[tuple[tuple[str, str], ...], int] = {}
+        self._literals: dict[tuple[int, str, bool], Literal] = {}
+        self._terms: dict[int, dict[str, tuple[str, str]]] = {}
         #: Per lower-cased predicate: its spelling and the types each argument accepts; and the
         #: constants as terms. Both are set once the declarations are read.
-        self._signatures: dict[str, tuple[str, tuple[frozenset[str], ...]]] = {}
+        self._signatures: dict[str, tuple[str, tuple[frozenset[str], ...], int]] = {}
         self._constant_terms: dict[str, tuple[str, str]] = {}
 
     def read(self, text: str) -> Domain:
@@ -412,8 +447,9 @@ class _DomainReader(_Reader):
         vocabulary = self.vocabulary(predicates)
         self.constants(constants)
         self._signatures = {
-            key: (p.name, vocabulary.accepted_types(p.name) or ())
+            key: (p.name, accepts, len(accepts) + 1)
             for key, (p, _) in self.declared.predicates.items()
+            for accepts in [vocabulary.accepted_types(p.name) or ()]
         }
         self._constant_terms = {k: (n, t) for k, (n, t, _) in self.declared.constants.items()}
         operators = [self.action(section, vocabulary) for section in actions]
@@ -584,8 +620,11 @@ class _DomainReader(_Reader):
                 params = self.params(value.items, value.lines, where)
                 if value.text is not None:
                     self._param_lists[value.text] = params
-        terms = self.terms(params)
-        signature = tuple([(p.name, p.type) for p in params])
+        typed = tuple([(p.name, p.type) for p in params])
+        signature = self._signatures_seen.setdefault(typed, len(self._signatures_seen))
+        terms = self._terms.get(signature)
+        if terms is None:
+            terms = self._terms[signature] = self.terms(params)
         pre: list[Literal] = []
         if ":precondition" in parts:
             pre = self.conjunction(
@@ -618,42 +657,44 @@ class _DomainReader(_Reader):
         line: int,
         vocabulary: Vocabulary,
         terms: Mapping[str, tuple[str, str]],
-        signature: tuple[tuple[str, str], ...],
+        signature: int,
         where: str,
         effect: bool,
     ) -> list[Literal]:
         """The literals of a precondition or effect. `terms` are the constants and the action's
-        parameters, which `signature` (each parameter's name and type) identifies."""
+        parameters, which `signature` numbers (the same for the same names and types)."""
         part = f"the effect of {where}" if effect else f"the precondition of {where}"
-        atoms, signatures = self._atoms, self._signatures
+        cache, signatures = self._literals, self._signatures
         negation_ok = effect or "negative-preconditions" in self.requirements_
         typing: dict[str, str] | None = None
         literals = []
-        for positive, atom_list, at in _Formula(self, part, effect).literals(expr, line):
+        plain = _plain_literals(expr, line)
+        for positive, atom_list, at in (
+            plain if plain is not None else _Formula(self, part, effect).literals(expr, line)
+        ):
             text = atom_list.text
-            atom = atoms.get((signature, text)) if text else None
-            if atom is None and text:
+            lit = cache.get((signature, text, positive)) if text else None
+            if lit is None and text:
                 # The common case in a few lookups: a declared predicate over terms of its
                 # types, on one line. Anything else takes the long way, which says what is wrong.
                 words: list[str] = atom_list.items  # type: ignore[assignment]  # text is set
-                found = signatures.get(words[0].lower()) if words else None
-                if found is not None and len(words) == len(found[1]) + 1:
+                predicate = signatures.get(words[0].lower()) if words else None
+                if predicate is not None and len(words) == predicate[2]:
                     args = []
-                    for word, accepted in zip(words[1:], found[1], strict=True):
-                        term = terms.get(word.lower())
+                    i = 1
+                    for accepted in predicate[1]:
+                        term = terms.get(words[i].lower())
                         if term is None or term[1] not in accepted:
                             break
                         args.append(term[0])
+                        i += 1
                     else:
-                        atom = atoms[signature, text] = Atom(found[0], tuple(args))
-            if atom is not None:
+                        lit = Literal(Atom(predicate[0], tuple(args)), positive)
+                        cache[signature, text, positive] = lit
+            if lit is not None:
                 if not positive and not negation_ok:
-                    self.fail(
-                        at,
-                        "'(not ...)' needs :negative-preconditions; add it to the domain's "
-                        ":requirements",
-                    )
-                literals.append(Literal(atom, positive))
+                    self.fail(at, _NEEDS_NEGATION)
+                literals.append(lit)
                 continue
             atom = self.atom(atom_list, at, terms, where, vocabulary)
             if atom.predicate == EQUALITY:
@@ -662,11 +703,7 @@ class _DomainReader(_Reader):
                 if "equality" not in self.requirements_:
                     self.fail(at, "'(= ...)' needs :equality; add it to the domain's :requirements")
             elif not positive and not negation_ok:
-                self.fail(
-                    at,
-                    "'(not ...)' needs :negative-preconditions; add it to the domain's "
-                    ":requirements",
-                )
+                self.fail(at, _NEEDS_NEGATION)
             if typing is None:
                 typing = {spelling: type_ for spelling, type_ in terms.values()}
             try:
@@ -746,11 +783,12 @@ class AtomReader:
         #: The same, also under each name's own spelling (found without lower-casing it).
         self.spelled = {**{obj[0]: obj for obj in self.objects.values()}, **self.objects}
         self.predicates = {name.lower(): p for name, p in vocabulary.predicates.items()}
-        #: Per predicate, lower-cased and as spelled: its spelling and the object types each
-        #: argument accepts.
+        #: Per predicate, lower-cased and as spelled: its spelling, the object types each
+        #: argument accepts, and the length of its atoms' lists (the arity + 1).
         signatures = {
-            name.lower(): (name, vocabulary.accepted_types(name) or ())
+            name.lower(): (name, accepts, len(accepts) + 1)
             for name in vocabulary.predicates
+            for accepts in [vocabulary.accepted_types(name) or ()]
         }
         self.signatures = {**{s[0]: s for s in signatures.values()}, **signatures}
         self.cache: dict[object, Atom] | None = {} if share else None
@@ -777,7 +815,7 @@ class AtomReader:
         if expr.text and words:
             head = words[0]
             signature = self.signatures.get(head) or self.signatures.get(head.lower())
-        if signature is not None and len(words) == len(signature[1]) + 1:
+        if signature is not None and len(words) == signature[2]:
             spelled, objects = self.spelled, self.objects
             names = []
             i = 1
@@ -797,6 +835,40 @@ class AtomReader:
         if cache is not None:
             cache[key] = atom
         return atom
+
+    def facts(self, items: list[SExpr], lines: list[int], start: int, where: str) -> list[Atom]:
+        """The atoms of `items[start:]`, a list of facts (an initial state): as `atom` reads
+        each, with the common case inline; an `InputError` on the line of the first wrong one."""
+        signatures, spelled, objects = self.signatures, self.spelled, self.objects
+        out = []
+        # (Index loops: faster here than zip, which matters at a million atoms.)
+        for k, item in enumerate(items[start:], start):
+            if type(item) is SList and item.text:
+                words: list[str] = item.items  # type: ignore[assignment]  # text is set
+                head = words[0] if words else ""
+                signature = signatures.get(head) or signatures.get(head.lower())
+                if signature is not None and len(words) == signature[2]:
+                    names = []
+                    i = 1
+                    for accepted in signature[1]:
+                        word = words[i]
+                        obj = spelled.get(word) or objects.get(word.lower())
+                        if obj is None or obj[1] not in accepted:
+                            break
+                        names.append(obj[0])
+                        i += 1
+                    else:
+                        out.append(Atom(signature[0], tuple(names)))
+                        continue
+            # Anything else: said to be wrong, or read the long way.
+            line = lines[k]
+            if type(item) is not SList:
+                self.fail(line, f"{where} may only list atoms, {_got(item)}")
+            atom = self.atom(item, line, where)
+            if atom.predicate == EQUALITY:
+                self.fail(line, f"{where} may only list atoms, {_got(item)}")
+            out.append(atom)
+        return out
 
     def _check(self, expr: SList, line: int, where: str) -> Atom:
         words = expr.items
@@ -948,7 +1020,9 @@ class _ProblemReader(_Reader):
         )
 
     def init(self, section: SList, atoms: AtomReader | None) -> frozenset[Atom]:
-        read = atoms.atom if atoms is not None else self.plain_atom
+        if atoms is not None:
+            return frozenset(atoms.facts(section.items, section.lines, 1, "the initial state"))
+        read = self.plain_atom
         init = []
         for item, line in zip(section.items[1:], section.lines[1:], strict=True):
             if type(item) is not SList:

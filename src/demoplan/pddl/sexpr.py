@@ -17,8 +17,9 @@ from pathlib import Path
 from demoplan.errors import InputError
 
 #: One token of the whole text: a list of symbols only, on one line (most atoms: read in one
-#: step), a parenthesis, a line break, a comment (to the end of its line) or a symbol.
-_TOKEN = re.compile(r"\([^();\n]*\)|[()\n]|;[^\n]*|[^\s();]+")
+#: step); a '(' and the symbol right after it, if any (`(and`); a ')'; a line break; a comment
+#: (to the end of its line); or a symbol.
+_TOKEN = re.compile(r"\([^();\n]*\)|\((?:[^\s();]+)?|[)\n]|;[^\n]*|[^\s();]+")
 
 
 @contextmanager
@@ -42,6 +43,8 @@ class SList:
 
     __slots__ = ("_lines", "items", "line", "text")
 
+    # The parser makes its lists without calling this (it sets the same four attributes): a
+    # call per list is a fifth of the parsing time.
     def __init__(self, line: int, text: str | None = None) -> None:
         #: The line of this list's `(`.
         self.line = line
@@ -129,27 +132,36 @@ def parse_sexprs_closing(text: str, path: str | Path) -> tuple[list[SExpr], int 
     items, lines = top.items, top.lines
     # The lists enclosing the current one.
     stack: list[SList] = []
+    make = SList.__new__
     number = 1
     for token in _TOKEN.findall(text):
         first = token[0]
         if first == "(":
-            if len(token) == 1:
-                new = SList(number)
-                items.append(new)
-                lines.append(number)
-                stack.append(current)
-                current = new
-                items, lines = new.items, new.lines
+            new = make(SList)
+            new.line = number
+            items.append(new)
+            lines.append(number)
+            if token[-1] == ")":  # a list of symbols: done
+                new.text = inside = token[1:-1]
+                new.items = inside.split()
+                new._lines = None
+                continue
+            new.text = None
+            stack.append(current)
+            current = new
+            if len(token) > 1:  # the symbol after '('
+                new.items = items = [token[1:]]
+                new._lines = lines = [number]
             else:
-                items.append(SList(number, token[1:-1]))
-                lines.append(number)
+                new.items = items = []
+                new._lines = lines = []
         elif first == "\n":
             number += 1
         elif first == ")":
             if not stack:
                 raise InputError(path, number, "unexpected ')': no '(' is open here")
             current = stack.pop()
-            items, lines = current.items, current.lines
+            items, lines = current.items, current._lines  # type: ignore[assignment]
         elif first != ";":
             items.append(token)
             lines.append(number)
@@ -169,6 +181,7 @@ def stream_items(text: str, path: str | Path) -> Iterator[tuple[SExpr, int]]:
     stack: list[SList] = []
     items: list[SExpr] = []
     lines: list[int] = []
+    make = SList.__new__
     number = 1
     for token in _TOKEN.findall(text):
         first = token[0]
@@ -180,24 +193,38 @@ def stream_items(text: str, path: str | Path) -> Iterator[tuple[SExpr, int]]:
         if done:
             raise InputError(path, number, "expected nothing after the closing ')' of the list")
         if first == "(":
-            if len(token) == 1:
-                new = SList(number)
-                if current is None:  # the top-level list
-                    current = new
+            if token[-1] == ")":  # a list of symbols
+                if current is None:  # the top-level list: it has no lists to hand over
+                    done = True
                     continue
+                flat = make(SList)
+                flat.line = number
+                flat.text = inside = token[1:-1]
+                flat.items = inside.split()
+                flat._lines = None
                 if stack:
-                    items.append(new)
+                    items.append(flat)
                     lines.append(number)
-                stack.append(current)
+                else:
+                    yield flat, number
+                continue
+            head = token[1:]  # the symbol after '(', if any
+            new = make(SList)
+            new.line = number
+            new.text = None
+            new.items = [head] if head else []
+            new._lines = [number] if head else []
+            if current is None:  # the top-level list
                 current = new
-                items, lines = new.items, new.lines
-            elif current is None:  # a top-level list of symbols: it has no lists to hand over
-                done = True
-            elif stack:
-                items.append(SList(number, token[1:-1]))
+                if head:
+                    yield head, number
+                continue
+            if stack:
+                items.append(new)
                 lines.append(number)
-            else:
-                yield SList(number, token[1:-1]), number
+            stack.append(current)
+            current = new
+            items, lines = new.items, new._lines
         elif first == ")":
             if current is None:
                 raise InputError(path, number, "unexpected ')': no '(' is open here")
@@ -207,7 +234,7 @@ def stream_items(text: str, path: str | Path) -> Iterator[tuple[SExpr, int]]:
             closed = current
             current = stack.pop()
             if stack:
-                items, lines = current.items, current.lines
+                items, lines = current.items, current._lines  # type: ignore[assignment]
             else:
                 yield closed, closed.line
         elif current is None:

@@ -33,7 +33,7 @@ def is_variable(term: str) -> bool:
     return term.startswith("?")
 
 
-@dataclass(frozen=True, order=True)
+@dataclass(frozen=True, order=True, slots=True)
 class Atom:
     """`predicate(args...)`; ground when no argument is a `?variable`."""
 
@@ -51,7 +51,7 @@ class Atom:
         return f"({' '.join((self.predicate, *self.args))})"
 
 
-@dataclass(frozen=True, order=True)
+@dataclass(frozen=True, order=True, slots=True)
 class Literal:
     """An atom or its negation. `(= ?a ?b)` literals are evaluated on the arguments, not the state."""
 
@@ -250,7 +250,7 @@ class Vocabulary:
         """
         accepts = self._accepts.get(atom.predicate)
         if accepts is not None and len(accepts) == len(atom.args):
-            for arg, accepted in zip(atom.args, accepts, strict=True):
+            for arg, accepted in zip(atom.args, accepts, strict=False):  # lengths checked
                 if objects.get(arg) not in accepted:
                     break  # the checks below say what is wrong
             else:
