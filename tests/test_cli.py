@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
+from typing import Any
+from unittest import mock
 
 import pytest
 
-from demoplan.cli import main
+from demoplan.cli import build_parser, main
 from demoplan.pddl import domain_to_pddl, problem_to_pddl
+from demoplan.planning import Outcome, PlanResult
 from helpers import rearrangement
 
 SKELETON = """(define (domain cell)
@@ -323,3 +327,92 @@ def test_explain_after_a_timeout_says_so(
     domain, problem = files(tmp_path, 30)
     code, out, _ = run(["explain", str(domain), str(problem), "--timeout", "0.05"], capsys)
     assert code == 1 and "found no plan within 0.05 s; try a larger --timeout" in out
+
+
+class _NoPlanner:
+    name = "stand-in"
+
+    def close(self) -> None:
+        pass
+
+
+def _planner_that(outcome: Outcome, seconds: float | None = None) -> Any:
+    """A stand-in for `plan`: after `seconds` (or the whole timeout it is given, as a planner
+    that times out does), no plan."""
+
+    def fake_plan(task: object, planner: object, timeout: float, **options: object) -> PlanResult:
+        used = timeout if seconds is None else seconds
+        time.sleep(used)
+        return PlanResult(outcome, None, "stand-in", used, validated=False, optimal=False)
+
+    return fake_plan
+
+
+def _slow(*args: object, **kwargs: object) -> None:
+    time.sleep(30)  # an explanation or a learner that takes far longer than the --timeout
+
+
+@pytest.mark.parametrize(
+    ("command", "outcome", "expected"),
+    [
+        (
+            "plan",
+            Outcome.UNSOLVABLE,
+            "no plan (unsolvable, stand-in, 0.10 s)\n"
+            "  no time left within 1 s to say why; try a larger --timeout\n",
+        ),
+        (
+            "explain",
+            Outcome.UNSOLVABLE,
+            "There is no plan (unsolvable), but no time was left within 1 s to explain why; "
+            "try a larger --timeout.\n",
+        ),
+        (
+            "explain",
+            Outcome.TIMEOUT,
+            "The planner found no plan within 1 s; try a larger --timeout (no time was left to "
+            "explain why).\n",
+        ),
+    ],
+)
+def test_the_timeout_bounds_the_explanation_after_the_planner(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    command: str,
+    outcome: Outcome,
+    expected: str,
+) -> None:
+    domain, problem = files(tmp_path)
+    planner = _planner_that(outcome, None if outcome is Outcome.TIMEOUT else 0.1)
+    started = time.monotonic()
+    with (
+        mock.patch("demoplan.planning.make_planner", lambda name="": _NoPlanner()),
+        mock.patch("demoplan.cli.files.plan", planner),
+        mock.patch("demoplan.diagnosis.explain", _slow),
+    ):
+        code, out, err = run([command, str(domain), str(problem), "--timeout", "1"], capsys)
+    assert time.monotonic() - started < 5  # not the 30 s the explanation would take
+    assert code == 1
+    assert (err if command == "plan" else out) == expected
+
+
+@pytest.mark.parametrize("slow_part", ["read_demonstrations", "learn_domain"])
+def test_the_timeout_of_learn_bounds_reading_and_learning(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], slow_part: str
+) -> None:
+    out_file = tmp_path / "learned.pddl"
+    out_file.write_text("previous result\n")
+    started = time.monotonic()
+    with mock.patch(f"demoplan.cli.files.{slow_part}", _slow):
+        code, out, err = run([*learn_args(tmp_path, out_file), "--timeout", "0.5"], capsys)
+    assert time.monotonic() - started < 5
+    assert code == 1 and out == ""
+    assert (
+        err == "no result within 0.5 s: reading and learning took longer; try a larger --timeout\n"
+    )
+    assert out_file.read_text() == "previous result\n"
+
+
+def test_learn_has_a_generous_timeout_by_default(tmp_path: Path) -> None:
+    args = build_parser().parse_args(learn_args(tmp_path, tmp_path / "o.pddl"))
+    assert args.timeout == 600

@@ -194,7 +194,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--policy", choices=sorted(POLICY_NAMES), default="conservative",
         help=POLICY_HELP + " (default: conservative, safe for trajectories)",
     )  # fmt: skip
-    learn.set_defaults(run=_command("files", "cmd_learn"))
+    learn.add_argument(
+        "--timeout",
+        type=seconds,
+        default=600.0,
+        help="seconds for reading and learning (default 600)",
+    )
+    learn.set_defaults(run=_command("files", "cmd_learn"), timed="reading and learning")
 
     for name, run, text in (
         ("plan", _command("files", "cmd_plan"), "plan, validate and print the plan in IPC format"),

@@ -8,7 +8,8 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from enum import IntEnum
 from typing import NoReturn
 
@@ -74,29 +75,30 @@ def with_planner(name: str, run: Callable[..., int]) -> int:
         planner.close()
 
 
-class _OutOfTime(BaseException):
+class OutOfTime(BaseException):
     """The command's --timeout passed (a BaseException, like Ctrl-C: nothing may swallow it)."""
 
 
 def run_within_timeout(args: argparse.Namespace) -> int:
-    """Run the command. With --timeout, the time covers reading and planning together: reading
-    is stopped when it is up, and the planner gets what is left (`remaining`)."""
+    """Run the command. With --timeout, the time covers the whole command: reading (and, for
+    `learn`, learning) is stopped when it is up, the planner gets what is left (`remaining`),
+    and what follows it runs in what the planner left (`rest_of_timeout`). `args.timed` says
+    what was cut, for the message (default: reading the input)."""
     seconds = getattr(args, "timeout", None)
     if seconds is None or threading.current_thread() is not threading.main_thread():
         return int(args.run(args))
 
     def expire(signum: int, frame: object) -> None:
-        raise _OutOfTime
+        raise OutOfTime
 
     args.started = time.monotonic()
     previous = signal.signal(signal.SIGALRM, expire)
     signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
         return int(args.run(args))
-    except _OutOfTime:
-        err(
-            f"no result within {seconds:g} s: reading the input took longer; try a larger --timeout"
-        )
+    except OutOfTime:
+        doing = getattr(args, "timed", "reading the input")
+        err(f"no result within {seconds:g} s: {doing} took longer; try a larger --timeout")
         return ExitCode.NO_RESULT
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
@@ -109,5 +111,30 @@ def remaining(args: argparse.Namespace) -> float:
     started: float | None = getattr(args, "started", None)
     if started is None:
         return float(args.timeout)
-    signal.setitimer(signal.ITIMER_REAL, 0)
+    stop_timeout(args)
     return max(float(args.timeout) - (time.monotonic() - started), 0.001)
+
+
+def stop_timeout(args: argparse.Namespace) -> None:
+    """Stop the --timeout alarm, if set: what follows (the planner, which bounds its own call,
+    or writing a result) is not cut."""
+    if getattr(args, "started", None) is not None:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+
+
+@contextmanager
+def rest_of_timeout(args: argparse.Namespace) -> Iterator[None]:
+    """Run the block in what is left of --timeout after the planner; raise `OutOfTime` when
+    that is up, at once if nothing is left (without --timeout's alarm: no limit)."""
+    started: float | None = getattr(args, "started", None)
+    if started is None:
+        yield
+        return
+    left = float(args.timeout) - (time.monotonic() - started)
+    if left < 0.001:
+        raise OutOfTime
+    signal.setitimer(signal.ITIMER_REAL, left)
+    try:
+        yield
+    finally:
+        stop_timeout(args)

@@ -6,7 +6,15 @@ import argparse
 import sys
 from pathlib import Path
 
-from demoplan.cli.common import ExitCode, err, remaining, with_planner
+from demoplan.cli.common import (
+    ExitCode,
+    OutOfTime,
+    err,
+    remaining,
+    rest_of_timeout,
+    stop_timeout,
+    with_planner,
+)
 from demoplan.files import write_atomically
 from demoplan.induction import POLICIES, Demonstration, LearnedDomain, learn_domain
 from demoplan.planning import Outcome, Planner, plan
@@ -34,6 +42,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     skeleton = read_domain(args.skeleton, cell_vocabulary())
     demos = [d for path in args.trajectories for d in read_demonstrations(path, skeleton)]
     learned = learn_domain(skeleton, demos, POLICIES[args.policy])
+    stop_timeout(args)  # the result is there: writing it is not cut
     failures = sum(not d.succeeded for d in demos)
     print(
         f"read {len(demos)} transition(s) ({failures} failed) from {len(args.trajectories)} file(s)"
@@ -71,7 +80,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
             return ExitCode.NO_RESULT
         if not result.solved:
             err(f"no plan ({result.outcome.value}, {result.planner}, {result.seconds:.2f} s)")
-            for line in explain(task).lines():
+            try:
+                with rest_of_timeout(args):
+                    lines = explain(task).lines()
+            except OutOfTime:
+                err(f"  no time left within {args.timeout:g} s to say why; try a larger --timeout")
+                return ExitCode.NO_RESULT
+            for line in lines:
                 err(f"  {line}")
             return ExitCode.NO_RESULT
         assert result.plan is not None
@@ -98,14 +113,29 @@ def cmd_explain(args: argparse.Namespace) -> int:
             assert result.plan is not None
             print(f"There is a plan of {len(result.plan)} step(s); nothing to explain.")
             return ExitCode.OK
-        explanation = explain(task)
+        try:
+            with rest_of_timeout(args):
+                explanation = explain(task)
+                lines = explanation.lines()
+        except OutOfTime:
+            if result.outcome is Outcome.TIMEOUT:
+                print(
+                    f"The planner found no plan within {args.timeout:g} s; try a larger "
+                    "--timeout (no time was left to explain why)."
+                )
+            else:
+                print(
+                    f"There is no plan ({result.outcome.value}), but no time was left within "
+                    f"{args.timeout:g} s to explain why; try a larger --timeout."
+                )
+            return ExitCode.NO_RESULT
         if result.outcome is Outcome.TIMEOUT and explanation.interference:
             print(
                 f"Every goal fact is reachable, but the planner found no plan within "
                 f"{args.timeout:g} s; try a larger --timeout."
             )
             return ExitCode.NO_RESULT
-        for line in explanation.lines():
+        for line in lines:
             print(line)
         return ExitCode.NO_RESULT
 
