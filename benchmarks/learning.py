@@ -1,11 +1,13 @@
 """Reading speed of domain, problem and trajectory files, and learning IPC domains back from
 random-walk trajectories: read seconds, learn seconds, precision and recall against the truth.
 
-Reading: generated files of about 1, 5 and 20 MB (a domain of many actions; Sokoban grid
-problems, whose atoms look like `(MOVE-DIR pos-03-04 pos-03-05 dir-right)`; long SAM
-trajectories of a player walking a Sokoban grid), read with `read_domain`, `read_task` and
-`read_trajectory`. With `--before REV` the reader of that git revision reads the ~1 MB files
-too, in a subprocess, for comparison.
+Reading: generated files of about 1, 5 and 20 MB (domains of many actions: floortile's copied
+under new names, and the same with each copy's variables renamed, so that no literal repeats;
+Sokoban grid problems, whose atoms look like `(MOVE-DIR pos-03-04 pos-03-05 dir-right)`; long
+SAM trajectories of a player walking a Sokoban grid), read with `read_domain`, `read_task` and
+`read_trajectory`, each `--repeat` times (the median is reported). With `--before REV` the
+reader of that git revision reads the same files, in a subprocess, for comparison (a kind of
+file it takes longer than `BEFORE_LIMIT` seconds on is not tried at the larger sizes).
 
 Learning: per domain, 10 random problems, one random walk of 60 steps on each under the true
 domain, written as SAM files; read against the skeleton (types, predicates, parameters) and
@@ -14,7 +16,7 @@ effects (add and delete) against the true domain's, over all actions.
 
 Run from the repository root:
 
-    .venv/bin/python benchmarks/learning.py [--before ba597c1]     # writes docs/benchmarks.md
+    .venv/bin/python benchmarks/learning.py [--before 3a2206f]     # writes docs/benchmarks.md
     .venv/bin/python benchmarks/learning.py --quick
 
 The results replace the sections between `<!-- reading:start/end -->` and
@@ -25,14 +27,18 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import os
 import platform
 import random
+import re
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -46,6 +52,8 @@ from demoplan.pddl.trajectories import read_trajectory  # noqa: E402
 from demoplan.world import Atom, Domain, Literal, Operator, Problem, Task, pos  # noqa: E402
 
 MB = 1_000_000
+#: Seconds the reader of `--before` may take on one file.
+BEFORE_LIMIT = 120.0
 
 
 # --- Sokoban and Floortile problems ----------------------------------------------------------------
@@ -201,13 +209,19 @@ def learning(name: str, root: Path, trajectories: int, steps: int) -> Learning:
 # --- reading -----------------------------------------------------------------------------------------
 
 
-def big_domain(target: int) -> str:
+def big_domain(target: int, distinct: bool = False) -> str:
+    """Floortile's actions copied under new names up to `target` bytes; if `distinct`, each
+    copy's variables renamed too (`?r` becomes `?r7` in copy 7), so that no literal repeats."""
     base = (DATA / "floortile.pddl").read_text()
     head, _, body = base.partition("  (:action")
     actions = "  (:action" + body.rstrip().removesuffix(")")
-    out, i = [head], 0
-    while sum(map(len, out)) < target:
-        out.append(actions.replace("(:action ", f"(:action v{i}-"))
+    out, size, i = [head], len(head), 0
+    while size < target:
+        copy = actions.replace("(:action ", f"(:action v{i}-")
+        if distinct:
+            copy = re.sub(r"\?([\w-]+)", rf"?\g<1>{i}", copy)
+        out.append(copy)
+        size += len(copy)
         i += 1
     return "".join(out) + ")\n"
 
@@ -264,20 +278,34 @@ class Reading:
     megabytes: float
     seconds: float
     before: float | None = None
+    #: Whether the reader of --before was stopped (or not tried) on this file: it took longer.
+    before_stopped: bool = False
 
     @property
     def rate(self) -> float:
         return self.megabytes / self.seconds
 
 
-def reading(root: Path, sizes: list[int], before: Path | None) -> list[Reading]:
+def _median_seconds(read: Callable[[], object], repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        started = time.process_time()
+        read()
+        times.append(time.process_time() - started)
+    return statistics.median(times)
+
+
+def reading(root: Path, sizes: list[int], before: Path | None, repeat: int) -> list[Reading]:
     rows = []
     skeleton = read_domain(DATA / "sokoban.pddl")
+    too_slow: set[str] = set()  # kinds the reader of --before took too long on
     for target in sizes:
         d = root / f"read-{target}"
         d.mkdir(parents=True)
         domain = d / "domain.pddl"
         domain.write_text(big_domain(min(target, 7) * MB))  # domains are limited to 8 MiB
+        distinct = d / "distinct.pddl"
+        distinct.write_text(big_domain(min(target, 7) * MB, distinct=True))
         n = max(4, int((target * MB / 230) ** 0.5))  # ~230 bytes of atoms per grid cell
         problem_text, sokoban = sokoban_text(n)
         (d / "sokoban.pddl").write_text(sokoban)
@@ -288,47 +316,62 @@ def reading(root: Path, sizes: list[int], before: Path | None) -> list[Reading]:
         trajectory = d / "walk.trajectory"
         trajectory.write_text(trajectory_text)
         (d / "walk.pddl").write_text(trajectory_problem)
-        cases: list[tuple[str, Path, str]] = [
-            ("domain", domain, f"read_domain({str(domain)!r})"),
-            ("problem", problem, f"read_task({str(d / 'sokoban.pddl')!r}, {str(problem)!r})"),
+        sokoban_path = d / "sokoban.pddl"
+        cases: list[tuple[str, Path, Callable[[], object], str]] = [
+            ("domain", domain, partial(read_domain, domain), f"read_domain({str(domain)!r})"),
+            (
+                "domain, no repeats",
+                distinct,
+                partial(read_domain, distinct),
+                f"read_domain({str(distinct)!r})",
+            ),
+            (
+                "problem",
+                problem,
+                partial(read_task, sokoban_path, problem),
+                f"read_task({str(sokoban_path)!r}, {str(problem)!r})",
+            ),
             (
                 "trajectory",
                 trajectory,
-                f"read_trajectory({str(trajectory)!r}, read_domain({str(d / 'sokoban.pddl')!r}))",
+                partial(read_trajectory, trajectory, skeleton),
+                f"read_trajectory({str(trajectory)!r}, read_domain({str(sokoban_path)!r}))",
             ),
         ]
-        for kind, path, call in cases:
-            started = time.process_time()
-            if kind == "domain":
-                read_domain(path)
-            elif kind == "problem":
-                read_task(d / "sokoban.pddl", path)
-            else:
-                read_trajectory(path, skeleton)
-            seconds = time.process_time() - started
-            old = _before(before, call) if before is not None and target == sizes[0] else None
-            rows.append(Reading(kind, path.stat().st_size / MB, seconds, old))
+        for kind, path, read, call in cases:
+            seconds = _median_seconds(read, repeat)
+            old: float | None = None
+            if before is not None and kind not in too_slow:
+                old = _before(before, call, repeat)
+                if old is None:
+                    too_slow.add(kind)
+            stopped = before is not None and old is None
+            rows.append(Reading(kind, path.stat().st_size / MB, seconds, old, stopped))
             print(f"read {kind} {rows[-1].megabytes:.1f} MB in {seconds:.2f} s", flush=True)
     return rows
 
 
-def _before(source: Path, call: str) -> float | None:
+def _before(source: Path, call: str, repeat: int) -> float | None:
+    """The median CPU seconds of `call` with the reader at `source`; None past BEFORE_LIMIT."""
     code = (
-        "import time\nfrom demoplan.pddl import read_domain, read_task\n"
-        "from demoplan.pddl.trajectories import read_trajectory\n"
-        f"t = time.process_time()\n{call}\nprint(time.process_time() - t)\n"
+        "import statistics, time\nfrom demoplan.pddl import read_domain, read_task\n"
+        "from demoplan.pddl.trajectories import read_trajectory\ntimes = []\n"
+        f"for _ in range({repeat}):\n"
+        f"    t = time.process_time()\n    {call}\n    times.append(time.process_time() - t)\n"
+        "print(statistics.median(times))\n"
     )
     try:
         done = subprocess.run(
             [sys.executable, "-c", code],
             capture_output=True,
             text=True,
-            timeout=600,
+            timeout=BEFORE_LIMIT * repeat,
             env={"PYTHONPATH": str(source), "PATH": "/usr/bin:/bin"},
         )
-        return float(done.stdout.strip().splitlines()[-1])
+        seconds = float(done.stdout.strip().splitlines()[-1])
     except (subprocess.TimeoutExpired, ValueError, IndexError):
         return None
+    return seconds if seconds <= BEFORE_LIMIT else None
 
 
 def checkout(rev: str, into: Path) -> Path:
@@ -346,32 +389,46 @@ def _ratio(tp: int, n: int) -> str:
     return f"{tp / n:.2f}" if n else "–"
 
 
-def reading_markdown(rows: list[Reading], args: argparse.Namespace) -> str:
+def reading_markdown(
+    rows: list[Reading], args: argparse.Namespace, load: tuple[float, float]
+) -> str:
+    command = "".join(
+        [
+            ".venv/bin/python benchmarks/learning.py",
+            f" --before {args.before}" if args.before else "",
+            f" --repeat {args.repeat}" if args.repeat != 3 else "",
+        ]
+    )
     lines = [
         "<!-- reading:start -->",
         "## Reading input files",
         "",
-        f"- Date (UTC): {dt.datetime.now(dt.UTC):%Y-%m-%d %H:%M} UTC; machine: {platform.platform()}, Python {platform.python_version()}",
-        f"- Command: `.venv/bin/python benchmarks/learning.py{' --before ' + args.before if args.before else ''}`",
+        f"- Date (UTC): {dt.datetime.now(dt.UTC):%Y-%m-%d %H:%M} UTC; machine: {platform.platform()}, Python {platform.python_version()}, {os.cpu_count()} cores",
+        f"- Command: `{command}`",
+        f"- Load average (1 min) {load[0]:.1f} before and {load[1]:.1f} after: other work shared the machine; "
+        f"CPU seconds, median of {args.repeat} reads of each file.",
         "",
-        "CPU seconds to read generated files (domain: floortile's actions copied under new names; "
-        "problem: a Sokoban grid, read and checked against its domain with `read_task`; "
-        "trajectory: a SAM file of a player walking a 6×6 Sokoban grid, ~200 atoms a state)."
+        "Generated files. *domain*: floortile's actions copied under new names (literals repeat "
+        "from copy to copy, and are read once); *domain, no repeats*: the same with each copy's "
+        "variables renamed, so that no literal repeats; *problem*: a Sokoban grid, read and "
+        "checked against its domain with `read_task`; *trajectory*: a SAM file of a player "
+        "walking a 6×6 Sokoban grid, ~200 atoms a state."
         + (
-            f" *Before*: the reader of revision {args.before}, on the smallest files."
+            f" *Before*: the reader of revision {args.before}, on the same files."
             if args.before
             else ""
         ),
         "",
-        "| file | MB | seconds | MB/s | before: seconds |",
-        "|---|---:|---:|---:|---:|",
+        "| file | MB | seconds | MB/s | before: seconds | before: MB/s |",
+        "|---|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
-        old = (
-            f"{r.before:.2f}"
-            if r.before is not None
-            else ("–" if not args.before or r.megabytes > 2 else "> 600")
-        )
+        if r.before is not None:
+            old = f"{r.before:.2f} | {r.megabytes / r.before:.1f}"
+        elif r.before_stopped:
+            old = f"> {BEFORE_LIMIT:.0f} | –"
+        else:
+            old = "– | –"
         lines.append(f"| {r.kind} | {r.megabytes:.1f} | {r.seconds:.2f} | {r.rate:.1f} | {old} |")
     slowest = min(rows, key=lambda r: r.rate)
     verdict = "PASS" if slowest.rate >= 5 else "FAIL"
@@ -380,7 +437,9 @@ def reading_markdown(rows: list[Reading], args: argparse.Namespace) -> str:
         f"- **{verdict}** ≥ 5 MB/s for every file (slowest: {slowest.kind} {slowest.megabytes:.1f} MB at {slowest.rate:.1f} MB/s)",
         "",
         "Limits: a domain may have 8 MiB, a problem 32 MiB, a trajectory 256 MiB, a scene 1 MiB; "
-        "larger files are refused with the limit. `--timeout` covers reading and planning together.",
+        "larger files are refused with the limit. `--timeout` bounds the whole command: reading, "
+        "learning (`learn`, default 600 s) and planning, and the explanation after a failed plan "
+        "runs in what the planner left.",
         "<!-- reading:end -->",
     ]
     return "\n".join(lines)
@@ -432,7 +491,8 @@ def write_section(path: Path, section: str, start: str, end: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="1 MB files, 3 trajectories")
-    parser.add_argument("--before", help="also time this git revision's reader on ~1 MB files")
+    parser.add_argument("--before", help="also time this git revision's reader on the files")
+    parser.add_argument("--repeat", type=int, default=3, help="reads of each file (median)")
     parser.add_argument("--trajectories", type=int, default=10)
     parser.add_argument("--steps", type=int, default=60)
     parser.add_argument("--output", type=Path, default=ROOT / "docs" / "benchmarks.md")
@@ -442,13 +502,15 @@ def main(argv: list[str] | None = None) -> int:
         args.trajectories = 3
     with tempfile.TemporaryDirectory() as tmp:
         before = checkout(args.before, Path(tmp)) if args.before else None
-        read_rows = reading(Path(tmp) / "files", sizes, before)
+        load_before = os.getloadavg()[0]
+        read_rows = reading(Path(tmp) / "files", sizes, before, args.repeat)
+        load = (load_before, os.getloadavg()[0])
         learn_rows = []
         for name in (*corpus.DOMAINS, *EXTRA):
             learn_rows.append(learning(name, Path(tmp) / "learn", args.trajectories, args.steps))
             r = learn_rows[-1]
             print(f"{name}: read {r.read:.3f} s, learn {r.learn:.3f} s", flush=True)
-    reading_section = reading_markdown(read_rows, args)
+    reading_section = reading_markdown(read_rows, args, load)
     learning_section = learning_markdown(learn_rows, args)
     print(reading_section, learning_section, sep="\n\n")
     write_section(args.output, reading_section, "<!-- reading:start -->", "<!-- reading:end -->")

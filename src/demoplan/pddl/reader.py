@@ -395,11 +395,13 @@ class _DomainReader(_Reader):
         #: Parameters made so far, shared between the actions that have the same one, and the
         #: parameter lists of one line read so far, by their text (each is read once).
         self._params: dict[tuple[str, str], Param] = {}
-        self._param_lists: dict[str, list[Param]] = {}
-        #: Literals of one line already read under the same parameters (name and type of each,
-        #: numbered), by that number, the atom's text and the sign: literals that repeat from
-        #: action to action are read once. And the terms of each parameter list.
+        self._param_lists: dict[str, tuple[list[Param], int]] = {}
+        #: Atoms of one line already read under the same parameters (name and type of each,
+        #: numbered), by that number and the atom's text, and their literals by the sign too:
+        #: atoms that repeat (in an action, or from action to action) are read once. And the
+        #: terms of each parameter list.
         self._signatures_seen: dict[tuple[tuple[str, str], ...], int] = {}
+        self._atoms: dict[tuple[int, str], Atom] = {}
         self._literals: dict[tuple[int, str, bool], Literal] = {}
         self._terms: dict[int, dict[str, tuple[str, str]]] = {}
         #: Per lower-cased predicate: its spelling and the types each argument accepts; and the
@@ -545,6 +547,54 @@ class _DomainReader(_Reader):
             )
         return Vocabulary.of(types, [p for p, _ in declared.predicates.values()])
 
+    def plain_params(self, words: list[str]) -> list[Param] | None:
+        """The parameters `?a ?b - type ?c ...` of a list of symbols, when nothing is wrong
+        with them; else None, and `params` says what is wrong."""
+        types, valid, made = self.declared.types, self._valid_names, self._params
+        params: list[Param] = []
+        untyped: list[str] = []
+        seen: set[str] = set()
+        i, n = 0, len(words)
+        while i < n:
+            word = words[i]
+            if word == "-":
+                if not untyped or i + 1 == n:
+                    return None
+                key = words[i + 1].lower()
+                if key == ROOT_TYPE:
+                    type_ = ROOT_TYPE
+                else:
+                    found = types.get(key)
+                    if found is None:
+                        return None
+                    type_ = found[0]
+                i += 2
+            elif word[0] == "?":
+                name = word[1:]
+                if name not in valid:
+                    try:
+                        check_name(name, "parameter")
+                    except DemoplanError:
+                        return None
+                    valid.add(name)
+                if name.lower() in seen:
+                    return None
+                seen.add(name.lower())
+                untyped.append(name)
+                i += 1
+                if i < n:
+                    continue
+                type_ = ROOT_TYPE
+            else:
+                return None
+            for name in untyped:
+                param = made.get((name, type_))
+                if param is None:
+                    param = made[name, type_] = Param(name, type_)
+                params.append(param)
+            untyped = []
+        return params
+
     def params(self, items: list[SExpr], lines: list[int], where: str) -> list[Param]:
         params: list[Param] = []
         seen: dict[str, int] = {}
@@ -614,14 +664,18 @@ class _DomainReader(_Reader):
             value, line = parts[":parameters"]
             if not isinstance(value, SList):
                 self.fail(line, f"expected a list of ?parameters after :parameters, got '{value}'")
-            if value.text is not None and value.text in self._param_lists:
-                params = self._param_lists[value.text]
-            else:
+            if value.text is None:
                 params = self.params(value.items, value.lines, where)
-                if value.text is not None:
-                    self._param_lists[value.text] = params
-        typed = tuple([(p.name, p.type) for p in params])
-        signature = self._signatures_seen.setdefault(typed, len(self._signatures_seen))
+                signature = self.signature(params)
+            elif value.text in self._param_lists:
+                params, signature = self._param_lists[value.text]
+            else:
+                words: list[str] = value.items  # type: ignore[assignment]  # text is set
+                params = self.plain_params(words) or self.params(value.items, value.lines, where)
+                signature = self.signature(params)
+                self._param_lists[value.text] = (params, signature)
+        else:
+            signature = self.signature(params)
         terms = self._terms.get(signature)
         if terms is None:
             terms = self._terms[signature] = self.terms(params)
@@ -633,15 +687,19 @@ class _DomainReader(_Reader):
         effects: list[Literal] = []
         if ":effect" in parts:
             effects = self.conjunction(*parts[":effect"], vocabulary, terms, signature, where, True)
+        add: list[Atom] = []
+        delete: list[Atom] = []
+        for lit in effects:
+            (add if lit.positive else delete).append(lit.atom)
         # The name, its parameters and every term of its literals have been checked above.
         return Operator(
-            name,
-            tuple(params),
-            frozenset(pre),
-            frozenset([lit.atom for lit in effects if lit.positive]),
-            frozenset([lit.atom for lit in effects if not lit.positive]),
-            checked=True,
+            name, tuple(params), frozenset(pre), frozenset(add), frozenset(delete), checked=True
         )
+
+    def signature(self, params: list[Param]) -> int:
+        """A number for the parameters' names and types: the same for the same ones."""
+        typed = tuple([(p.name, p.type) for p in params])
+        return self._signatures_seen.setdefault(typed, len(self._signatures_seen))
 
     def terms(self, params: list[Param]) -> dict[str, tuple[str, str]]:
         """Lower-cased term → (spelling, type): the constants and the action's variables."""
@@ -664,7 +722,7 @@ class _DomainReader(_Reader):
         """The literals of a precondition or effect. `terms` are the constants and the action's
         parameters, which `signature` numbers (the same for the same names and types)."""
         part = f"the effect of {where}" if effect else f"the precondition of {where}"
-        cache, signatures = self._literals, self._signatures
+        cache, atoms, signatures = self._literals, self._atoms, self._signatures
         negation_ok = effect or "negative-preconditions" in self.requirements_
         typing: dict[str, str] | None = None
         literals = []
@@ -675,22 +733,26 @@ class _DomainReader(_Reader):
             text = atom_list.text
             lit = cache.get((signature, text, positive)) if text else None
             if lit is None and text:
-                # The common case in a few lookups: a declared predicate over terms of its
-                # types, on one line. Anything else takes the long way, which says what is wrong.
-                words: list[str] = atom_list.items  # type: ignore[assignment]  # text is set
-                predicate = signatures.get(words[0].lower()) if words else None
-                if predicate is not None and len(words) == predicate[2]:
-                    args = []
-                    i = 1
-                    for accepted in predicate[1]:
-                        term = terms.get(words[i].lower())
-                        if term is None or term[1] not in accepted:
-                            break
-                        args.append(term[0])
-                        i += 1
-                    else:
-                        lit = Literal(Atom(predicate[0], tuple(args)), positive)
-                        cache[signature, text, positive] = lit
+                found = atoms.get((signature, text))
+                if found is None:
+                    # The common case in a few lookups: a declared predicate over terms of its
+                    # types, on one line. Anything else takes the long way, which says what is
+                    # wrong.
+                    words: list[str] = atom_list.items  # type: ignore[assignment]  # text is set
+                    predicate = signatures.get(words[0].lower()) if words else None
+                    if predicate is not None and len(words) == predicate[2]:
+                        args = []
+                        i = 1
+                        for accepted in predicate[1]:
+                            term = terms.get(words[i].lower())
+                            if term is None or term[1] not in accepted:
+                                break
+                            args.append(term[0])
+                            i += 1
+                        else:
+                            found = atoms[signature, text] = Atom(predicate[0], tuple(args))
+                if found is not None:
+                    lit = cache[signature, text, positive] = Literal(found, positive)
             if lit is not None:
                 if not positive and not negation_ok:
                     self.fail(at, _NEEDS_NEGATION)

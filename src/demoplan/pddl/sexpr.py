@@ -17,9 +17,9 @@ from pathlib import Path
 from demoplan.errors import InputError
 
 #: One token of the whole text: a list of symbols only, on one line (most atoms: read in one
-#: step); a '(' and the symbol right after it, if any (`(and`); a ')'; a line break; a comment
-#: (to the end of its line); or a symbol.
-_TOKEN = re.compile(r"\([^();\n]*\)|\((?:[^\s();]+)?|[)\n]|;[^\n]*|[^\s();]+")
+#: step); a '(' and the symbol right after it, if any (`(and`); a ')'; a line break and the
+#: indentation after it; a comment (to the end of its line); or a symbol.
+_TOKEN = re.compile(r"\([^();\n]*\)|\((?:[^\s();]+)?|\)|\n[ \t]*|;[^\n]*|[^\s();]+")
 
 
 @contextmanager
