@@ -405,8 +405,9 @@ def reading_markdown(
         "",
         f"- Date (UTC): {dt.datetime.now(dt.UTC):%Y-%m-%d %H:%M} UTC; machine: {platform.platform()}, Python {platform.python_version()}, {os.cpu_count()} cores",
         f"- Command: `{command}`",
-        f"- Load average (1 min) {load[0]:.1f} before and {load[1]:.1f} after: other work shared the machine; "
-        f"CPU seconds, median of {args.repeat} reads of each file.",
+        f"- CPU seconds, median of {args.repeat} reads of each file. Load average (1 min) {load[0]:.1f} when "
+        f"reading began and {load[1]:.1f} when it ended, on {os.cpu_count()} cores: this benchmark adds about 1, "
+        "more is other work sharing the machine.",
         "",
         "Generated files. *domain*: floortile's actions copied under new names (literals repeat "
         "from copy to copy, and are read once); *domain, no repeats*: the same with each copy's "

@@ -10,6 +10,12 @@ constructs outside the fragment are refused by name, on the line they appear.
 PDDL is case-insensitive: keywords, requirements, and names of types, predicates, actions,
 objects and variables are matched without regard to case. Each name keeps the spelling of its
 declaration, which is what the model shows and writes.
+
+Speed: the usual constructs (an atom on one line, a conjunction of such atoms and their
+negations, a parameter list on one line) are read in a few dictionary lookups, and anything else
+the long way, which also says what is wrong; atoms and parameter lists that repeat under the
+same parameters are read once. The values are made with `checked=True`: every check of their
+constructors has been made here, on its line, and is not made twice.
 """
 
 from __future__ import annotations
@@ -404,8 +410,9 @@ class _DomainReader(_Reader):
         self._atoms: dict[tuple[int, str], Atom] = {}
         self._literals: dict[tuple[int, str, bool], Literal] = {}
         self._terms: dict[int, dict[str, tuple[str, str]]] = {}
-        #: Per lower-cased predicate: its spelling and the types each argument accepts; and the
-        #: constants as terms. Both are set once the declarations are read.
+        #: Per lower-cased predicate: its spelling, the types each argument accepts and the
+        #: length of its atoms' lists (the arity + 1); and the constants as terms. Both are set
+        #: once the declarations are read.
         self._signatures: dict[str, tuple[str, tuple[frozenset[str], ...], int]] = {}
         self._constant_terms: dict[str, tuple[str, str]] = {}
 
