@@ -21,7 +21,7 @@ import ipc_corpus as corpus
 from demoplan.cli import main
 from demoplan.errors import InputError
 from demoplan.files import write_atomically
-from demoplan.pddl import read_domain_text, read_problem_text, read_task
+from demoplan.pddl import read_domain, read_domain_text, read_problem_text, read_task
 from demoplan.pddl import reader as pddl_reader
 from demoplan.pddl.trajectories import read_trajectory
 from demoplan.scene import Block, Scene, Zone, parse_scene
@@ -236,6 +236,34 @@ def test_reading_is_linear_in_the_size_of_the_problem(tmp_path: Path) -> None:
     # Four times the size: about four times the time (a quadratic reader takes sixteen).
     assert seconds[1] < 8 * seconds[0] + 0.2, seconds
     assert seconds[1] < 5.0, seconds  # ~1.5 MB; the reader this replaced took over a minute
+
+
+def _big_domain(actions: int) -> str:
+    """A domain of `actions` actions, each with variables of its own (no literal repeats)."""
+    body = "".join(
+        f"  (:action move{i} :parameters (?b{i} - block ?from{i} ?to{i} - zone)\n"
+        f"    :precondition (and (at ?b{i} ?from{i}) (empty ?to{i}))\n"
+        f"    :effect (and (not (at ?b{i} ?from{i})) (at ?b{i} ?to{i}) (empty ?from{i})\n"
+        f"                 (not (empty ?to{i}))))\n"
+        for i in range(actions)
+    )
+    return (
+        "(define (domain many)\n  (:requirements :strips :typing :negative-preconditions)\n"
+        "  (:types block zone)\n  (:predicates (at ?b - block ?z - zone) (empty ?z - zone))\n"
+        f"{body})\n"
+    )
+
+
+def test_reading_is_linear_in_the_size_of_the_domain(tmp_path: Path) -> None:
+    seconds = []
+    for actions in (1_000, 4_000):
+        domain = write(tmp_path, f"d{actions}.pddl", _big_domain(actions))
+        started = time.process_time()
+        read = read_domain(domain)
+        seconds.append(time.process_time() - started)
+        assert len(read.operators) == actions
+    assert seconds[1] < 8 * seconds[0] + 0.2, seconds
+    assert seconds[1] < 5.0, seconds  # ~1 MB
 
 
 def test_files_past_the_size_limit_are_refused_with_the_limit(

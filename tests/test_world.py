@@ -165,3 +165,30 @@ def test_the_symbolic_core_imports_no_simulator() -> None:
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_the_type_table_agrees_with_the_hierarchy() -> None:
+    vocab = Vocabulary.of(
+        [TypeDef("thing"), TypeDef("block", "thing"), TypeDef("zone")],
+        [Predicate("on", (Param("x", "thing"), Param("z", "zone")))],
+    )
+    assert vocab.ancestors("block") == ("block", "thing", "object")
+    assert vocab.accepted_types("on") == (frozenset({"thing", "block"}), frozenset({"zone"}))
+    assert vocab.accepted_types("nope") is None
+    vocab.check_atom(Atom("on", ("b", "z")), {"b": "block", "z": "zone"})
+    with pytest.raises(ModelError, match="'z' is a zone, but 'on' expects a thing there"):
+        vocab.check_atom(Atom("on", ("z", "z")), {"z": "zone"})
+    with pytest.raises(UnknownNameError):
+        vocab.check_atom(Atom("on", ("b", "q")), {"b": "block"})
+
+
+def test_values_made_checked_are_checked_again_once_changed(vocab: Vocabulary) -> None:
+    from demoplan.pddl import domain_to_pddl, read_domain_text
+
+    domain = read_domain_text(domain_to_pddl(Domain("cell", vocab, (MOVE,))))  # checked=True
+    wrong = Operator("wrong", (), add=frozenset({Atom("nope", ())}))
+    with pytest.raises(UnknownNameError, match="nope"):
+        domain.with_operator(wrong)
+    problem = Problem("p", "cell", OBJECTS, frozenset({Atom("at", ("A", "red_block"))}), ())
+    with pytest.raises(ModelError, match="'A' is a zone, but 'at' expects a block"):
+        Task(domain, problem)  # unless made with checked=True, as the problem reader does
