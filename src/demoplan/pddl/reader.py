@@ -10,6 +10,12 @@ constructs outside the fragment are refused by name, on the line they appear.
 PDDL is case-insensitive: keywords, requirements, and names of types, predicates, actions,
 objects and variables are matched without regard to case. Each name keeps the spelling of its
 declaration, which is what the model shows and writes.
+
+Speed: the usual constructs (an atom on one line, a conjunction of such atoms and their
+negations, a parameter list on one line) are read in a few dictionary lookups, and anything else
+the long way, which also says what is wrong; atoms and parameter lists that repeat under the
+same parameters are read once. The values are made with `checked=True`: every check of their
+constructors has been made here, on its line, and is not made twice.
 """
 
 from __future__ import annotations
@@ -59,6 +65,9 @@ _CONSTRUCTS = {
     "<=": "numeric-fluents",
     ">=": "numeric-fluents",
 }
+_NEEDS_NEGATION = "'(not ...)' needs :negative-preconditions; add it to the domain's :requirements"
+#: Heads a literal may not have: connectives and the constructs above.
+_NOT_ATOMS = frozenset({"and", "not", *_CONSTRUCTS})
 _DOMAIN_SECTIONS = (":requirements", ":types", ":constants", ":predicates", ":action")
 _PROBLEM_SECTIONS = (":domain", ":requirements", ":objects", ":init", ":goal", ":metric")
 
@@ -131,11 +140,7 @@ def read_task(
     unknown objects or predicates is reported on its line, with the known names."""
     domain = read_domain(domain_path, language)
     problem = read_problem(problem_path, domain)
-    try:
-        with no_gc():
-            return Task(domain, problem)
-    except DemoplanError as exc:  # the problem reader checks all of this, on its lines
-        raise InputError(problem_path, None, str(exc)) from None
+    return Task(domain, problem, checked=True)  # read_problem checked it all, on its lines
 
 
 # --- shared ------------------------------------------------------------------------------------
@@ -150,6 +155,8 @@ class _Reader:
         self.path = path
         #: The line of a '(' never closed: reported when nothing more precise is found.
         self.unclosed: int | None = None
+        #: Names found valid (whatever they name): each distinct name is checked once.
+        self._valid_names: set[str] = set()
 
     def finish(self) -> None:
         if self.unclosed is not None:
@@ -187,10 +194,14 @@ class _Reader:
         return first, name, header.line
 
     def name_ok(self, name: str, kind: str, line: int) -> str:
+        if name in self._valid_names:
+            return name
         try:
-            return check_name(name, kind)
+            check_name(name, kind)
         except DemoplanError as exc:
             self.fail(line, str(exc))
+        self._valid_names.add(name)
+        return name
 
     def sections(self, top: SList, allowed: tuple[str, ...]) -> Iterator[tuple[str, SList]]:
         """The `(:keyword ...)` sections after the header, each with its lower-cased keyword."""
@@ -286,10 +297,39 @@ def _unsupported(head: str, part: str, action: str) -> str:
     )
 
 
-@dataclass
-class _Literal:
-    literal: Literal
-    line: int
+def _plain_literals(expr: SExpr, line: int) -> list[tuple[bool, SList, int]] | None:
+    """The literals of the usual formula, an atom or `(and ...)` of atoms and `(not atom)`s,
+    each atom on one line, as `_Formula.literals` gives them; None for any other formula
+    (which `_Formula` then reads, saying what is wrong)."""
+    if type(expr) is not SList:
+        return None
+    items = expr.items
+    if expr.text is not None:  # one atom
+        if not items or items[0].lower() in _NOT_ATOMS:  # type: ignore[union-attr]
+            return None
+        return [(True, expr, line)]
+    first = items[0] if items else None
+    if type(first) is not str or first.lower() != "and":
+        return None
+    out: list[tuple[bool, SList, int]] = []
+    for item, at in zip(items[1:], expr.lines[1:], strict=True):
+        if type(item) is not SList:
+            return None
+        words = item.items
+        if item.text is None:  # (not atom)
+            if len(words) != 2 or type(words[0]) is not str or words[0].lower() != "not":
+                return None
+            item = words[1]
+            if type(item) is not SList or not item.text:
+                return None
+            words = item.items
+            positive = False
+        else:
+            positive = True
+        if not words or words[0].lower() in _NOT_ATOMS:  # type: ignore[union-attr]
+            return None
+        out.append((positive, item, at))
+    return out
 
 
 class _Formula:
@@ -305,20 +345,23 @@ class _Formula:
         stack: list[tuple[SExpr, int]] = [(expr, line)]
         while stack:
             item, at = stack.pop()
-            if isinstance(item, str):
+            if type(item) is str:
                 self.reader.fail(
                     at, f"expected a literal like (predicate arg ...) in {self.part}, {_got(item)}"
                 )
-            if not item.items:
+            assert isinstance(item, SList)
+            items = item.items
+            if not items:
                 continue  # `()`: the empty conjunction
-            head = item.head()
+            first = items[0]
+            head = first.lower() if type(first) is str else ""
             if head == "and":
-                stack.extend(reversed(list(zip(item.items[1:], item.lines[1:], strict=True))))
+                stack.extend(reversed(list(zip(items[1:], item.lines[1:], strict=True))))
                 continue
             if head == "not":
-                if len(item.items) != 2 or not isinstance(item.items[1], SList):
+                if len(items) != 2 or type(items[1]) is not SList:
                     self.reader.fail(at, f"expected (not (predicate arg ...)) in {self.part}")
-                inner = item.items[1]
+                inner = items[1]
                 assert isinstance(inner, SList)
                 inner_head = inner.head()
                 if inner_head in ("and", "not") or inner_head in _CONSTRUCTS:
@@ -355,7 +398,23 @@ class _DomainReader(_Reader):
         self.declared = _Declared()
         self.requirements_: set[str] = set()
         self._action_lines: dict[str, int] = {}
-        self._accepts: dict[str, tuple[frozenset[str], ...]] | None = None
+        #: Parameters made so far, shared between the actions that have the same one, and the
+        #: parameter lists of one line read so far, by their text (each is read once).
+        self._params: dict[tuple[str, str], Param] = {}
+        self._param_lists: dict[str, tuple[list[Param], int]] = {}
+        #: Atoms of one line already read under the same parameters (name and type of each,
+        #: numbered), by that number and the atom's text, and their literals by the sign too:
+        #: atoms that repeat (in an action, or from action to action) are read once. And the
+        #: terms of each parameter list.
+        self._signatures_seen: dict[tuple[tuple[str, str], ...], int] = {}
+        self._atoms: dict[tuple[int, str], Atom] = {}
+        self._literals: dict[tuple[int, str, bool], Literal] = {}
+        self._terms: dict[int, dict[str, tuple[str, str]]] = {}
+        #: Per lower-cased predicate: its spelling, the types each argument accepts and the
+        #: length of its atoms' lists (the arity + 1); and the constants as terms. Both are set
+        #: once the declarations are read.
+        self._signatures: dict[str, tuple[str, tuple[frozenset[str], ...], int]] = {}
+        self._constant_terms: dict[str, tuple[str, str]] = {}
 
     def read(self, text: str) -> Domain:
         top, name, _ = self.top(text, "domain")
@@ -396,13 +455,24 @@ class _DomainReader(_Reader):
         self.types(types)
         vocabulary = self.vocabulary(predicates)
         self.constants(constants)
+        self._signatures = {
+            key: (p.name, accepts, len(accepts) + 1)
+            for key, (p, _) in self.declared.predicates.items()
+            for accepts in [vocabulary.accepted_types(p.name) or ()]
+        }
+        self._constant_terms = {k: (n, t) for k, (n, t, _) in self.declared.constants.items()}
         operators = [self.action(section, vocabulary) for section in actions]
         consts = {n: t for n, t, _ in self.declared.constants.values()}
         self.finish()
-        try:
-            return Domain(name, vocabulary, tuple(operators), consts, frozenset(self.requirements_))
-        except DemoplanError as exc:  # every check above has a line; this is a safety net
-            self.fail(top.line, str(exc))
+        # Every check of the constructors has been made above, each error on its line.
+        return Domain(
+            name,
+            vocabulary,
+            tuple(operators),
+            consts,
+            frozenset(self.requirements_),
+            checked=True,
+        )
 
     # -- declarations
 
@@ -484,6 +554,54 @@ class _DomainReader(_Reader):
             )
         return Vocabulary.of(types, [p for p, _ in declared.predicates.values()])
 
+    def plain_params(self, words: list[str]) -> list[Param] | None:
+        """The parameters `?a ?b - type ?c ...` of a list of symbols, when nothing is wrong
+        with them; else None, and `params` says what is wrong."""
+        types, valid, made = self.declared.types, self._valid_names, self._params
+        params: list[Param] = []
+        untyped: list[str] = []
+        seen: set[str] = set()
+        i, n = 0, len(words)
+        while i < n:
+            word = words[i]
+            if word == "-":
+                if not untyped or i + 1 == n:
+                    return None
+                key = words[i + 1].lower()
+                if key == ROOT_TYPE:
+                    type_ = ROOT_TYPE
+                else:
+                    found = types.get(key)
+                    if found is None:
+                        return None
+                    type_ = found[0]
+                i += 2
+            elif word[0] == "?":
+                name = word[1:]
+                if name not in valid:
+                    try:
+                        check_name(name, "parameter")
+                    except DemoplanError:
+                        return None
+                    valid.add(name)
+                if name.lower() in seen:
+                    return None
+                seen.add(name.lower())
+                untyped.append(name)
+                i += 1
+                if i < n:
+                    continue
+                type_ = ROOT_TYPE
+            else:
+                return None
+            for name in untyped:
+                param = made.get((name, type_))
+                if param is None:
+                    param = made[name, type_] = Param(name, type_)
+                params.append(param)
+            untyped = []
+        return params
+
     def params(self, items: list[SExpr], lines: list[int], where: str) -> list[Param]:
         params: list[Param] = []
         seen: dict[str, int] = {}
@@ -493,7 +611,11 @@ class _DomainReader(_Reader):
             if name.lower() in seen:
                 self.fail(line, f"{where} repeats the parameter '{variable}'")
             seen[name.lower()] = line
-            params.append(Param(name, self.type_name(type_, type_line, where)))
+            type_name = self.type_name(type_, type_line, where)
+            param = self._params.get((name, type_name))
+            if param is None:
+                param = self._params[name, type_name] = Param(name, type_name)
+            params.append(param)
         return params
 
     def constants(self, section: SList | None) -> None:
@@ -549,29 +671,49 @@ class _DomainReader(_Reader):
             value, line = parts[":parameters"]
             if not isinstance(value, SList):
                 self.fail(line, f"expected a list of ?parameters after :parameters, got '{value}'")
-            params = self.params(value.items, value.lines, where)
-        terms = self.terms(params)
+            if value.text is None:
+                params = self.params(value.items, value.lines, where)
+                signature = self.signature(params)
+            elif value.text in self._param_lists:
+                params, signature = self._param_lists[value.text]
+            else:
+                words: list[str] = value.items  # type: ignore[assignment]  # text is set
+                params = self.plain_params(words) or self.params(value.items, value.lines, where)
+                signature = self.signature(params)
+                self._param_lists[value.text] = (params, signature)
+        else:
+            signature = self.signature(params)
+        terms = self._terms.get(signature)
+        if terms is None:
+            terms = self._terms[signature] = self.terms(params)
         pre: list[Literal] = []
         if ":precondition" in parts:
-            pre = self.conjunction(*parts[":precondition"], vocabulary, terms, where, False)
+            pre = self.conjunction(
+                *parts[":precondition"], vocabulary, terms, signature, where, False
+            )
         effects: list[Literal] = []
         if ":effect" in parts:
-            effects = self.conjunction(*parts[":effect"], vocabulary, terms, where, True)
-        try:
-            return Operator(
-                name,
-                tuple(params),
-                frozenset(pre),
-                frozenset(lit.atom for lit in effects if lit.positive),
-                frozenset(lit.atom for lit in effects if not lit.positive),
-            )
-        except DemoplanError as exc:
-            self.fail(section.line, str(exc))
+            effects = self.conjunction(*parts[":effect"], vocabulary, terms, signature, where, True)
+        add: list[Atom] = []
+        delete: list[Atom] = []
+        for lit in effects:
+            (add if lit.positive else delete).append(lit.atom)
+        # The name, its parameters and every term of its literals have been checked above.
+        return Operator(
+            name, tuple(params), frozenset(pre), frozenset(add), frozenset(delete), checked=True
+        )
+
+    def signature(self, params: list[Param]) -> int:
+        """A number for the parameters' names and types: the same for the same ones."""
+        typed = tuple([(p.name, p.type) for p in params])
+        return self._signatures_seen.setdefault(typed, len(self._signatures_seen))
 
     def terms(self, params: list[Param]) -> dict[str, tuple[str, str]]:
         """Lower-cased term → (spelling, type): the constants and the action's variables."""
-        terms = {k: (n, t) for k, (n, t, _) in self.declared.constants.items()}
-        terms.update({p.variable.lower(): (p.variable, p.type) for p in params})
+        terms = dict(self._constant_terms)
+        for p in params:
+            variable = p.variable
+            terms[variable.lower()] = (variable, p.type)
         return terms
 
     def conjunction(
@@ -580,43 +722,65 @@ class _DomainReader(_Reader):
         line: int,
         vocabulary: Vocabulary,
         terms: Mapping[str, tuple[str, str]],
+        signature: int,
         where: str,
         effect: bool,
     ) -> list[Literal]:
+        """The literals of a precondition or effect. `terms` are the constants and the action's
+        parameters, which `signature` numbers (the same for the same names and types)."""
         part = f"the effect of {where}" if effect else f"the precondition of {where}"
-        typing = {spelling: type_ for spelling, type_ in terms.values()}
+        cache, atoms, signatures = self._literals, self._atoms, self._signatures
+        negation_ok = effect or "negative-preconditions" in self.requirements_
+        typing: dict[str, str] | None = None
         literals = []
-        for positive, atom_list, at in _Formula(self, part, effect).literals(expr, line):
+        plain = _plain_literals(expr, line)
+        for positive, atom_list, at in (
+            plain if plain is not None else _Formula(self, part, effect).literals(expr, line)
+        ):
+            text = atom_list.text
+            lit = cache.get((signature, text, positive)) if text else None
+            if lit is None and text:
+                found = atoms.get((signature, text))
+                if found is None:
+                    # The common case in a few lookups: a declared predicate over terms of its
+                    # types, on one line. Anything else takes the long way, which says what is
+                    # wrong.
+                    words: list[str] = atom_list.items  # type: ignore[assignment]  # text is set
+                    predicate = signatures.get(words[0].lower()) if words else None
+                    if predicate is not None and len(words) == predicate[2]:
+                        args = []
+                        i = 1
+                        for accepted in predicate[1]:
+                            term = terms.get(words[i].lower())
+                            if term is None or term[1] not in accepted:
+                                break
+                            args.append(term[0])
+                            i += 1
+                        else:
+                            found = atoms[signature, text] = Atom(predicate[0], tuple(args))
+                if found is not None:
+                    lit = cache[signature, text, positive] = Literal(found, positive)
+            if lit is not None:
+                if not positive and not negation_ok:
+                    self.fail(at, _NEEDS_NEGATION)
+                literals.append(lit)
+                continue
             atom = self.atom(atom_list, at, terms, where, vocabulary)
             if atom.predicate == EQUALITY:
                 if effect:
                     self.fail(at, f"{where} has an equality in its effect")
                 if "equality" not in self.requirements_:
                     self.fail(at, "'(= ...)' needs :equality; add it to the domain's :requirements")
-            elif not positive and not effect and "negative-preconditions" not in self.requirements_:
-                self.fail(
-                    at,
-                    "'(not ...)' needs :negative-preconditions; add it to the domain's "
-                    ":requirements",
-                )
-            if not self.well_typed(atom, typing, vocabulary):
-                try:
-                    vocabulary.check_atom(atom, typing, where)
-                except DemoplanError as exc:
-                    self.fail(at, str(exc))
+            elif not positive and not negation_ok:
+                self.fail(at, _NEEDS_NEGATION)
+            if typing is None:
+                typing = {spelling: type_ for spelling, type_ in terms.values()}
+            try:
+                vocabulary.check_atom(atom, typing, where)
+            except DemoplanError as exc:
+                self.fail(at, str(exc))
             literals.append(Literal(atom, positive))
         return literals
-
-    def well_typed(self, atom: Atom, typing: Mapping[str, str], vocabulary: Vocabulary) -> bool:
-        """Whether the atom's arguments have the predicate's types (a table lookup each)."""
-        if atom.predicate == EQUALITY:
-            return len(atom.args) == 2
-        if self._accepts is None:
-            self._accepts = _accepted_types(vocabulary)
-        accepts = self._accepts.get(atom.predicate)
-        if accepts is None or len(accepts) != len(atom.args):
-            return False
-        return all(typing.get(a) in ok for a, ok in zip(atom.args, accepts, strict=True))
 
     def atom(
         self,
@@ -671,37 +835,32 @@ def known_names(names: Iterable[str], most: int = 20) -> str:
     return f"{', '.join(listing[:most])}, ... ({len(listing) - most} more)"
 
 
-def _accepted_types(vocabulary: Vocabulary) -> dict[str, tuple[frozenset[str], ...]]:
-    """Per predicate, the types each argument may have (the parameter's type and its
-    subtypes), computed once from the type hierarchy."""
-    below: dict[str, set[str]] = {ROOT_TYPE: {ROOT_TYPE}}
-    for name in vocabulary.types:
-        below.setdefault(name, set())
-        for ancestor in vocabulary.ancestors(name):
-            below.setdefault(ancestor, set()).add(name)
-    below[ROOT_TYPE] |= set(vocabulary.types)
-    return {
-        p.name: tuple(frozenset(below.get(x.type, {x.type})) for x in p.params)
-        for p in vocabulary.predicates.values()
-    }
-
-
 class AtomReader:
     """Ground atoms from lists of names, resolved to the declared spelling (case-insensitively)
     and checked against the predicates and the objects' types.
 
-    Lookup tables are built once; each distinct atom is checked once and then shared, so a
-    trajectory of thousands of states costs a dictionary lookup per repeated atom."""
+    Lookup tables are built once. With `share`, each distinct atom is checked once and then
+    shared, so a trajectory of thousands of states costs a dictionary lookup per repeated atom;
+    without it (a problem's atoms are distinct), nothing is kept."""
 
-    def __init__(self, path: Path, vocabulary: Vocabulary, objects: Mapping[str, str]) -> None:
+    def __init__(
+        self, path: Path, vocabulary: Vocabulary, objects: Mapping[str, str], share: bool = True
+    ) -> None:
         self.path = path
         self.vocabulary = vocabulary
         self.objects = {name.lower(): (name, type_) for name, type_ in objects.items()}
+        #: The same, also under each name's own spelling (found without lower-casing it).
+        self.spelled = {**{obj[0]: obj for obj in self.objects.values()}, **self.objects}
         self.predicates = {name.lower(): p for name, p in vocabulary.predicates.items()}
-        accepts = _accepted_types(vocabulary)
-        #: Per lower-cased predicate: its spelling and the object types each argument accepts.
-        self.signatures = {name.lower(): (name, accepts[name]) for name in vocabulary.predicates}
-        self.cache: dict[object, Atom] = {}
+        #: Per predicate, lower-cased and as spelled: its spelling, the object types each
+        #: argument accepts, and the length of its atoms' lists (the arity + 1).
+        signatures = {
+            name.lower(): (name, accepts, len(accepts) + 1)
+            for name in vocabulary.predicates
+            for accepts in [vocabulary.accepted_types(name) or ()]
+        }
+        self.signatures = {**{s[0]: s for s in signatures.values()}, **signatures}
+        self.cache: dict[object, Atom] | None = {} if share else None
 
     def object(self, word: str, line: int, where: str) -> tuple[str, str]:
         found = self.objects.get(word.lower())
@@ -712,34 +871,73 @@ class AtomReader:
 
     def atom(self, expr: SList, line: int, where: str) -> Atom:
         """The atom a list of names stands for; an `InputError` on `line` when it is wrong."""
-        key: object = expr.text if expr.text is not None else tuple(expr.items)
         cache = self.cache
-        found = cache.get(key)
-        if found is not None:
-            return found
-        # The common case in a few dictionary lookups; anything unusual takes the long way,
-        # which says what is wrong.
-        words = expr.items
-        head = words[0] if words else None
-        signature = self.signatures.get(head.lower()) if isinstance(head, str) else None
-        if signature is not None and len(words) == len(signature[1]) + 1:
-            objects = self.objects
+        if cache is not None:
+            key: object = expr.text if expr.text is not None else tuple(expr.items)
+            found = cache.get(key)
+            if found is not None:
+                return found
+        # The common case in a few dictionary lookups: a list of names on one line. Anything
+        # unusual takes the long way, which says what is wrong.
+        words: list[str] = expr.items  # type: ignore[assignment]  # when text is set
+        signature = None
+        if expr.text and words:
+            head = words[0]
+            signature = self.signatures.get(head) or self.signatures.get(head.lower())
+        if signature is not None and len(words) == signature[2]:
+            spelled, objects = self.spelled, self.objects
             names = []
             i = 1
             for accepted in signature[1]:
                 word = words[i]
-                obj = objects.get(word.lower()) if isinstance(word, str) else None
+                obj = spelled.get(word) or objects.get(word.lower())
                 if obj is None or obj[1] not in accepted:
                     break
                 names.append(obj[0])
                 i += 1
             else:
                 atom = Atom(signature[0], tuple(names))
-                cache[key] = atom
+                if cache is not None:
+                    cache[key] = atom
                 return atom
         atom = self._check(expr, line, where)
-        cache[key] = atom
+        if cache is not None:
+            cache[key] = atom
         return atom
+
+    def facts(self, items: list[SExpr], lines: list[int], start: int, where: str) -> list[Atom]:
+        """The atoms of `items[start:]`, a list of facts (an initial state): as `atom` reads
+        each, with the common case inline; an `InputError` on the line of the first wrong one."""
+        signatures, spelled, objects = self.signatures, self.spelled, self.objects
+        out = []
+        # (Index loops: faster here than zip, which matters at a million atoms.)
+        for k, item in enumerate(items[start:], start):
+            if type(item) is SList and item.text:
+                words: list[str] = item.items  # type: ignore[assignment]  # text is set
+                head = words[0] if words else ""
+                signature = signatures.get(head) or signatures.get(head.lower())
+                if signature is not None and len(words) == signature[2]:
+                    names = []
+                    i = 1
+                    for accepted in signature[1]:
+                        word = words[i]
+                        obj = spelled.get(word) or objects.get(word.lower())
+                        if obj is None or obj[1] not in accepted:
+                            break
+                        names.append(obj[0])
+                        i += 1
+                    else:
+                        out.append(Atom(signature[0], tuple(names)))
+                        continue
+            # Anything else: said to be wrong, or read the long way.
+            line = lines[k]
+            if type(item) is not SList:
+                self.fail(line, f"{where} may only list atoms, {_got(item)}")
+            atom = self.atom(item, line, where)
+            if atom.predicate == EQUALITY:
+                self.fail(line, f"{where} may only list atoms, {_got(item)}")
+            out.append(atom)
+        return out
 
     def _check(self, expr: SList, line: int, where: str) -> Atom:
         words = expr.items
@@ -886,10 +1084,14 @@ class _ProblemReader(_Reader):
     def atoms(self, objects: Mapping[str, str]) -> AtomReader | None:
         if self.domain is None:
             return None
-        return AtomReader(self.path, self.domain.vocabulary, {**self.domain.constants, **objects})
+        return AtomReader(
+            self.path, self.domain.vocabulary, {**self.domain.constants, **objects}, share=False
+        )
 
     def init(self, section: SList, atoms: AtomReader | None) -> frozenset[Atom]:
-        read = atoms.atom if atoms is not None else self.plain_atom
+        if atoms is not None:
+            return frozenset(atoms.facts(section.items, section.lines, 1, "the initial state"))
+        read = self.plain_atom
         init = []
         for item, line in zip(section.items[1:], section.lines[1:], strict=True):
             if type(item) is not SList:

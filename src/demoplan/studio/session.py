@@ -195,10 +195,8 @@ class StudioSession:
             name: (tuple(map(float, p)), tuple(map(float, q)))
             for name, (p, q) in cell.block_poses().items()
         }
-        arm = tuple(
-            (*map(float, p), *map(float, q)) for p, q in cell.body_poses(ARM_BODIES)
-        )
-        target = tuple(float(v) for v in np.asarray(cell.ee_target))
+        arm = tuple((*map(float, p), *map(float, q)) for p, q in cell.body_poses(ARM_BODIES))
+        x, y, z = (float(v) for v in np.asarray(cell.ee_target))
         previous = self.snapshot
         moved = (
             previous is None
@@ -209,7 +207,13 @@ class StudioSession:
         if moved:
             self.version += 1
             self.snapshot = Snapshot(
-                self.version, cell.time, blocks, arm, target, cell.suction, cell.held  # type: ignore[arg-type]
+                self.version,
+                cell.time,
+                blocks,
+                arm,
+                (x, y, z),
+                cell.suction,
+                cell.held,
             )
 
     def _forward(self, event: Event) -> None:
