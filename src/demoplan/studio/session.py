@@ -171,7 +171,7 @@ class StudioSession:
         """A person's hand acts on the cell at the next control step, whatever is running."""
         self._hand.put(action)
         if not self.busy:
-            self.submit(lambda bench: bench.world.cell.advance(0.3))
+            self.submit(lambda bench: self.world.cell.advance(0.3))
 
     # -- from the simulation thread ---------------------------------------------------------
 
