@@ -8,18 +8,25 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint bench fmt clean
+.PHONY: run test lint browser bench fmt clean
 
-# Debian packages for offscreen rendering on the CPU (EGL through Mesa's llvmpipe).
+# Debian packages for offscreen rendering on the CPU (EGL through Mesa's llvmpipe), and the
+# browser the studio's tests drive (Playwright uses it; it never downloads one).
 GL_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri
+BROWSER_PACKAGES := chromium
 
-$(STAMP): pyproject.toml
-	@missing=$$(for p in $(GL_PACKAGES); do dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || echo $$p; done); \
+# $(call debian,PACKAGES,WHY): install those of PACKAGES that are missing (as root or by sudo).
+define debian
+	@missing=$$(for p in $(1); do dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || echo $$p; done); \
 	if [ -n "$$missing" ]; then \
-	  echo "installing $$missing for offscreen rendering"; \
+	  echo "installing $$missing $(2)"; \
 	  if [ "$$(id -u)" = 0 ]; then SUDO=; else SUDO=sudo; fi; \
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
 	fi
+endef
+
+$(STAMP): pyproject.toml
+	$(call debian,$(GL_PACKAGES),for offscreen rendering)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e ".[dev]"
@@ -36,8 +43,11 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check src tests benchmarks
 	$(BIN)/mypy
 
+browser:
+	$(call debian,$(BROWSER_PACKAGES),for the studio's browser tests)
+
 # pytest exits 5 when it collected no test: that is a failure here, not a pass.
-test: lint
+test: lint browser
 	@$(BIN)/pytest -q; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "pytest collected no tests"; exit 1; fi; exit $$rc
 

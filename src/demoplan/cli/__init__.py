@@ -141,6 +141,16 @@ def build_parser() -> argparse.ArgumentParser:
     library(do)
     do.set_defaults(run=_command("person", "cmd_do"))
 
+    studio = sub.add_parser("studio", help="the web app: teach, correct and run the robot")
+    scene(studio)
+    library(studio)
+    studio.add_argument(
+        "--host", default="127.0.0.1",
+        help="address to listen on (default 127.0.0.1; any other asks for a printed token)",
+    )  # fmt: skip
+    studio.add_argument("--port", type=int, default=8765, help="port (default 8765)")
+    studio.set_defaults(run=_command("person", "cmd_studio"))
+
     # -- the paper ---------------------------------------------------------------------------
     study = sub.add_parser("study", help="the paper's four scenarios, end to end in the work cell")
     study.add_argument(

@@ -339,3 +339,13 @@ def edit_command(bench: Workbench, fix: Fix, library: str | None) -> str:
     if library:
         words += ["--library", library]
     return " ".join(shlex.quote(w) for w in words)
+
+
+def cmd_studio(args: argparse.Namespace) -> int:
+    from demoplan.scene import load_scene
+    from demoplan.studio.app import run_studio
+
+    scene = load_scene(args.scene)
+    folder = getattr(args, "library", None)
+    run_studio(scene, Path(folder) if folder else default_library(), args.host, args.port, say)
+    return ExitCode.OK

@@ -101,6 +101,11 @@ class StudioSession:
     #: Set by Stop: a running plan ends after the step it is in.
     stop_requested: threading.Event = field(default_factory=threading.Event)
     busy: str = ""
+    #: The camera's latest picture (PNG, zones labelled), and a counter of pictures taken.
+    camera_png: bytes = b""
+    camera_version: int = 0
+    camera_every: float = 0.25
+    _last_picture: float = 0.0
 
     # -- lifecycle --------------------------------------------------------------------------
 
@@ -131,6 +136,7 @@ class StudioSession:
         self.bench.load_scene(self.scene)
         self.world.cell.add_listener(self._tick)
         self._take_snapshot(force=True)
+        self._take_picture(force=True)
 
     def _teardown(self) -> None:
         self.world.close()
@@ -152,6 +158,7 @@ class StudioSession:
             finally:
                 self.busy = ""
                 self._take_snapshot(force=True)
+                self._take_picture(force=True)
 
         return self._pool.submit(run)
 
@@ -184,6 +191,7 @@ class StudioSession:
             action(cell)
         self._pace.wait(cell.time)
         self._take_snapshot()
+        self._take_picture()
 
     def _take_snapshot(self, force: bool = False) -> None:
         now = time.perf_counter()
@@ -215,6 +223,90 @@ class StudioSession:
                 cell.suction,
                 cell.held,
             )
+
+    def _take_picture(self, force: bool = False) -> None:
+        """The camera's view for the page, when the cell changed (at most every
+        `camera_every` s while the arm moves)."""
+        now = time.perf_counter()
+        if self.snapshot is None or (not force and now - self._last_picture < self.camera_every):
+            return
+        if not force and self.camera_version and self._pictured == self.snapshot.version:
+            return
+        import cv2
+
+        from demoplan.execution.cell import label_zones
+
+        self._last_picture = now
+        self._pictured = self.snapshot.version
+        frame = self.world.cell.frame(self.world.scene.perception_camera)
+        ok, data = cv2.imencode(
+            ".png", np.ascontiguousarray(label_zones(frame, self.world.scene)[:, :, ::-1])
+        )
+        if ok:
+            self.camera_png = data.tobytes()
+            self.camera_version += 1
+
+    _pictured: int = -1
+
+    # -- what pages ask for (each runs on the simulation thread) -----------------------------
+
+    def world_scene(self) -> Scene:
+        return self.world.scene
+
+    @property
+    def history(self) -> list[Event]:
+        return list(self.bench.events.events)
+
+    def log_json(self) -> list[dict[str, Any]]:
+        return self.bench.events.to_json()
+
+    def nudge(self, delta: np.ndarray) -> None:
+        """Teleoperation: move the cup's target by `delta` and let the arm follow a moment."""
+        cell = self.world.cell
+        cell.set_ee_target(np.asarray(cell.ee_target) + delta)
+        self._follow(0.3)
+
+    def move_target(self, goal: np.ndarray) -> None:
+        cell = self.world.cell
+        cell.set_ee_target(np.clip(goal, cell.workspace.low, cell.workspace.high))
+        self._follow(1.0)
+
+    def toggle_suction(self) -> None:
+        cell = self.world.cell
+        cell.set_suction(not cell.suction)
+        self._follow(0.1)
+
+    def park(self) -> None:
+        self._pace.start(self.world.cell.time)
+        try:
+            self.world.cell.park()
+        finally:
+            self._pace.on = False
+
+    def _follow(self, seconds: float) -> None:
+        self._pace.start(self.world.cell.time)
+        try:
+            self.world.cell.advance(seconds)
+        finally:
+            self._pace.on = False
+
+    def stop_and_learn(self, bench: Workbench, name: str) -> Any:
+        """Stop recording; the action is learned (or learns again) and saved."""
+        view = bench.stop_demonstration(name)
+        bench.save(view.name)
+        return bench.view(view.name)
+
+    def run_to_end(self, bench: Workbench) -> Any:
+        """Execute the plan step by step until it ends or a person presses Stop."""
+        run = bench.running or bench.start_run()
+        while not run.done:
+            if self.stop_requested.is_set():
+                self.stop_requested.clear()
+                return bench.stop()
+            bench.step()
+        if bench.library is not None and bench.session.dirty:
+            bench.save()
+        return bench.last_execution
 
     def _forward(self, event: Event) -> None:
         for listener in list(self.listeners):

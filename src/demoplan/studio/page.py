@@ -1,0 +1,656 @@
+"""The studio's page: the cell live, and what a person does — teach, ask, run — in one window.
+
+A page holds no logic of its own: every button is a workbench operation run on the session's
+simulation thread (`session.call`), and what the page shows comes from the workbench's views and
+events. Every tab and reload shows the same session.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import time
+from collections.abc import Awaitable, Callable, Sequence
+from typing import Any
+
+import numpy as np
+from nicegui import ui
+from nicegui.events import KeyEventArguments, SceneDragEventArguments
+
+from demoplan.errors import DemoplanError
+from demoplan.execution.result import Outcome
+from demoplan.induction.action import Generalise, Specialise
+from demoplan.induction.evidence import Support
+from demoplan.scene.model import COLOURS, Block
+from demoplan.studio.arm import Arm
+from demoplan.studio.session import StudioSession
+from demoplan.workbench import ActionView, Event, EventKind, Fix, Workbench
+
+#: How far (m) one key press or pad button moves the cup's target; Shift moves a quarter of it.
+STEP = 0.01
+BLOCK_PREFIX = "block:"
+TARGET = "cup target"
+SUPPORT_WORDS = {Support.ALL: "every", Support.SOME: "some", Support.NONE: "none"}
+
+
+def hex_colour(rgb: Sequence[float]) -> str:
+    return "#" + "".join(f"{max(0, min(255, round(c * 255))):02x}" for c in rgb[:3])
+
+
+class StudioPage:
+    """One browser tab's view of the shared session."""
+
+    def __init__(self, session: StudioSession, arm_parts: list[dict[str, Any]]) -> None:
+        self.session = session
+        self.arm_parts = arm_parts
+        self.action_name = "moveObject"
+        self.seen_version = -1
+        self.started_at: float | None = None
+        self.goal_rows: list[tuple[Any, Any]] = []
+
+    # -- the page ---------------------------------------------------------------------------
+
+    def build(self) -> None:
+        ui.add_head_html("<style>.step-list li { margin-bottom: 0.3em }</style>")
+        # A clicked button keeps the focus, and space would press it again instead of reaching
+        # the teleoperation keys: let go of the focus after every click.
+        ui.add_body_html(
+            "<script>document.addEventListener('click', () => setTimeout(() => {"
+            " const a = document.activeElement; if (a && a.closest && a.closest('button, .q-btn'))"
+            " a.blur(); }, 0), true);</script>"
+        )
+        with ui.header().classes("items-center justify-between bg-slate-700"):
+            ui.label("demoplan studio").classes("text-lg font-bold")
+            with ui.row().classes("items-center gap-2"):
+                self.spinner = ui.spinner(size="sm", color="white")
+                self.spinner.visible = False
+                self.status = ui.label("").props("id=status")
+        with ui.row().classes("w-full no-wrap items-start gap-4"):
+            with ui.column().classes("w-7/12 gap-2"):
+                self._cell_view()
+                with ui.row().classes("w-full no-wrap items-start"):
+                    self.camera = ui.interactive_image("/studio/camera.png").classes("w-80")
+                    with ui.column().classes("gap-1"):
+                        ui.label("The robot sees").classes("font-bold")
+                        self.seen = ui.label("").props("id=seen").classes("text-sm")
+                self._teleop_pad()
+            with ui.column().classes("w-5/12 gap-2"):
+                with ui.tabs().classes("w-full") as tabs:
+                    teach = ui.tab("Teach")
+                    ask = ui.tab("Ask")
+                    run = ui.tab("Run")
+                    log = ui.tab("Log")
+                    pddl = ui.tab("PDDL")
+                with ui.tab_panels(tabs, value=teach).classes("w-full"):
+                    with ui.tab_panel(teach):
+                        self._teach_panel()
+                    with ui.tab_panel(ask):
+                        self._ask_panel()
+                    with ui.tab_panel(run):
+                        self._run_panel()
+                    with ui.tab_panel(log):
+                        self._log_panel()
+                    with ui.tab_panel(pddl):
+                        self._pddl_panel()
+                self.tabs = tabs
+        keyboard = ui.keyboard(on_key=self._on_key, ignore=["input", "select", "textarea"])
+        keyboard.on(
+            "key",
+            lambda: None,
+            js_handler="(e) => { if ([' ', 'PageUp', 'PageDown', 'ArrowUp', 'ArrowDown']"
+            ".includes(e.key)) e.event.preventDefault(); }",
+        )
+        self.session.listeners.append(self._on_event)
+        ui.context.client.on_disconnect(self._forget)
+        ui.timer(1.0 / self.session.fps, self._refresh_view)
+        ui.timer(0.25, self._refresh_status)
+        ui.timer(0.3, self._refresh_camera)
+        asyncio.get_event_loop().create_task(self._initial())
+
+    async def _initial(self) -> None:
+        await self._show_seen()
+        await self._show_actions()
+        await self._show_plan()
+        for event in list(self.session.history):
+            self._log_line(event)
+
+    def _forget(self) -> None:
+        if self._on_event in self.session.listeners:
+            self.session.listeners.remove(self._on_event)
+
+    # -- the cell in 3D -----------------------------------------------------------------------
+
+    def _cell_view(self) -> None:
+        scene = self.session.scene
+        table = scene.table
+        self.view = ui.scene(
+            width=720,
+            height=460,
+            grid=False,
+            on_drag_end=self._on_drag,
+            background_color="#dde3ea",
+            fps=30,
+        ).props("id=cell-view")
+        with self.view:
+            (cx, cy), (hx, hy) = table.center, table.half_size
+            self.view.box(2 * hx, 2 * hy, 0.04).material("#f4f1ea").move(
+                cx, cy, table.height - 0.02
+            )
+            for zone in scene.zones:
+                self.view.box(zone.size, zone.size, 0.002).material("#9aa5b1").move(
+                    zone.x, zone.y, table.height + 0.001
+                )
+                self.view.text(zone.name, "font-size: 18px; font-weight: bold").move(
+                    zone.x + zone.size / 2 + 0.02, zone.y, table.height + 0.01
+                )
+            self.blocks: dict[str, Any] = {}
+            for colour, rgb in COLOURS.items():
+                name = f"{colour}_block"
+                size = next((b.size for b in scene.blocks if b.name == name), Block(colour).size)
+                box = self.view.box(size, size, size).material(hex_colour(rgb)).draggable()
+                box.with_name(BLOCK_PREFIX + name).visible(False)
+                self.blocks[name] = box
+            self.arm = Arm(self.arm_parts)
+            with self.view.group() as cup:
+                # The suction cup: a cylinder along its body's z axis (three.js draws along y).
+                self.view.cylinder(0.02, 0.02, 0.03, 16).material("#555555").rotate(
+                    math.pi / 2, 0, 0
+                )
+            self.cup = cup
+            self.target = (
+                self.view.sphere(0.012)
+                .material("#ff00ff", opacity=0.6)
+                .draggable()
+                .with_name(TARGET)
+            )
+        self.view.move_camera(
+            x=1.9, y=-0.35, z=1.75, look_at_x=0.55, look_at_y=-0.35, look_at_z=0.8, duration=0
+        )
+
+    def _refresh_view(self) -> None:
+        shot = self.session.snapshot
+        if shot is None or shot.version == self.seen_version:
+            return  # nothing moved: nothing sent, nothing to draw anew
+        self.seen_version = shot.version
+        shown = {b.name for b in self.session.world_scene().blocks}
+        for name, box in self.blocks.items():
+            if name in shot.blocks and name in shown:
+                (x, y, z), quaternion = shot.blocks[name]
+                box.move(x, y, z).rotate_R(_rotation(quaternion))
+                box.visible(True)
+            else:
+                box.visible(False)
+        self.arm.set_poses(shot.arm[:-1])
+        cup = shot.arm[-1]
+        self.cup.move(cup[0], cup[1], cup[2]).rotate_R(_rotation(cup[3:]))
+        self.target.move(*shot.cup_target)
+
+    def _on_drag(self, event: SceneDragEventArguments) -> None:
+        name = event.object_name or ""
+        if name.startswith(BLOCK_PREFIX):
+            block = name.removeprefix(BLOCK_PREFIX)
+            x, y = event.x, event.y
+            self.session.by_hand(lambda cell: cell.put_block(block, x, y, settle=False))
+            self._log_text(f"you put the {block.replace('_', ' ')} down by hand")
+        elif name == TARGET:
+            goal = np.array([event.x, event.y, event.z])
+            self._call(lambda bench: self.session.move_target(goal), "moving the arm")
+
+    # -- teleoperation ------------------------------------------------------------------------
+
+    def _teleop_pad(self) -> None:
+        with ui.row().classes("items-center gap-1"):
+            ui.label("Arm:").classes("font-bold")
+            for text, delta in (
+                ("←", (0.0, STEP, 0.0)),
+                ("→", (0.0, -STEP, 0.0)),
+                ("↑", (-STEP, 0.0, 0.0)),
+                ("↓", (STEP, 0.0, 0.0)),
+                ("Up", (0.0, 0.0, STEP)),
+                ("Down", (0.0, 0.0, -STEP)),
+            ):
+                ui.button(text, on_click=lambda d=delta: self._nudge(d)).props("dense outline")
+            self.suction = ui.button("Suction", on_click=self._toggle_suction).props("dense")
+            ui.button(
+                "Park", on_click=lambda: self._call(lambda b: self.session.park(), "parking")
+            ).props("dense outline")
+        with ui.row().classes("items-center gap-2"):
+            self.name_input = (
+                ui.input("Action name", value=self.action_name).props("dense").classes("w-40")
+            )
+            self.record_button = ui.button("Record", on_click=self._record).props("color=red")
+            self.stop_record_button = ui.button("Stop", on_click=self._stop_recording)
+            self.stop_record_button.disable()
+            ui.label("keys: arrows, PageUp/PageDown, space for suction").classes("text-xs")
+
+    def _on_key(self, event: KeyEventArguments) -> None:
+        if not event.action.keydown:
+            return
+        step = STEP / 4 if event.modifiers.shift else STEP
+        moves = {
+            "ArrowLeft": (0.0, step, 0.0),
+            "ArrowRight": (0.0, -step, 0.0),
+            "ArrowUp": (-step, 0.0, 0.0),
+            "ArrowDown": (step, 0.0, 0.0),
+            "PageUp": (0.0, 0.0, step),
+            "PageDown": (0.0, 0.0, -step),
+        }
+        if event.key.name in moves:
+            self._nudge(moves[event.key.name])
+        elif event.key.space:
+            self._toggle_suction()
+
+    def _nudge(self, delta: Sequence[float]) -> None:
+        self._call(lambda bench: self.session.nudge(np.asarray(delta)), "")
+
+    def _toggle_suction(self) -> None:
+        self._call(lambda bench: self.session.toggle_suction(), "")
+
+    def _record(self) -> None:
+        async def start() -> None:
+            await self.session.call(lambda bench: bench.start_demonstration(), "recording")
+            self.record_button.disable()
+            self.stop_record_button.enable()
+
+        self._spawn(start())
+
+    def _stop_recording(self) -> None:
+        name = (self.name_input.value or "moveObject").strip()
+
+        async def stop() -> None:
+            view = await self.session.call(
+                lambda bench: self.session.stop_and_learn(bench, name), "learning the action"
+            )
+            self.action_name = view.name
+            self.record_button.enable()
+            self.stop_record_button.disable()
+            self.tabs.set_value("Teach")
+            await self._show_actions()
+
+        self._spawn(stop())
+
+    # -- teach: the learned action ------------------------------------------------------------
+
+    def _teach_panel(self) -> None:
+        self.action_select = ui.select([], label="Action", on_change=self._pick_action).classes(
+            "w-48"
+        )
+        self.card = ui.column().classes("w-full gap-1").props("id=action-card")
+
+    def _pick_action(self, event: Any) -> None:
+        if event.value:
+            self.action_name = event.value
+            self._spawn(self._show_actions())
+
+    async def _show_actions(self) -> None:
+        names: list[str] = await self.session.call(lambda bench: sorted(bench.actions))
+        self.action_select.set_options(names)
+        if names and self.action_name not in names:
+            self.action_name = names[0]
+        self.card.clear()
+        if not names:
+            with self.card:
+                ui.label("No action yet: press Record, move a block with the arm, press Stop.")
+            return
+        if self.action_select.value != self.action_name:
+            self.action_select.set_value(self.action_name)
+        name = self.action_name
+        view: ActionView = await self.session.call(lambda bench: bench.view(name))
+        self._render_card(view)
+
+    def _render_card(self, view: ActionView) -> None:
+        with self.card:
+            with ui.row().classes("items-center gap-2"):
+                rename = ui.input("Name", value=view.name).props("dense").classes("w-40")
+                ui.button(
+                    "Rename",
+                    on_click=lambda: self._change(lambda b: b.rename(view.name, rename.value)),
+                ).props("dense flat")
+                ui.label(
+                    f"{view.demonstrations} demonstration(s) · {'saved' if view.saved else 'not saved'}"
+                ).classes("text-xs")
+            ui.label("Needs").classes("font-bold")
+            for sentence in view.needs:
+                ui.checkbox(
+                    sentence, value=True, on_change=self._unticked(view.name, sentence, "condition")
+                ).props("dense")
+            ui.label("Does").classes("font-bold")
+            for sentence in view.does:
+                ui.checkbox(
+                    sentence, value=True, on_change=self._unticked(view.name, sentence, "effect")
+                ).props("dense")
+            ui.label("Roles").classes("font-bold")
+            for role in view.roles:
+                ui.switch(
+                    f"{role.role}: {role.reads}",
+                    value=role.generalised,
+                    on_change=self._switched(view.name, role.role),
+                ).props(f"dense data-role={role.role}")
+            with ui.row().classes("gap-1"):
+                undo = ui.button("Undo", on_click=self._doing(lambda b: b.undo(view.name)))
+                undo.props("dense")
+                if not view.can_undo:
+                    undo.disable()
+                redo = ui.button("Redo", on_click=self._doing(lambda b: b.redo(view.name)))
+                redo.props("dense")
+                if not view.can_redo:
+                    redo.disable()
+                ui.button("Save", on_click=self._doing(lambda b: b.save(view.name))).props(
+                    "dense color=green"
+                )
+            ui.label("Conditions you can add").classes("font-bold")
+            offered = [p for p in view.proposals if not p.used_as and p.support is not Support.NONE]
+            for proposal in offered:
+                with ui.row().classes("items-center gap-1 no-wrap"):
+                    ui.button(
+                        "+", on_click=self._doing(self._adding(view.name, proposal.sentence))
+                    ).props("dense flat size=sm")
+                    ui.label(proposal.sentence).classes("text-sm")
+                    word = SUPPORT_WORDS[proposal.support]
+                    ui.badge(f"held in {word} of your demonstrations").props(
+                        "color=green" if proposal.support is Support.ALL else "color=orange"
+                    )
+
+    def _unticked(self, name: str, sentence: str, kind: str) -> Callable[[Any], None]:
+        def handler(event: Any) -> None:
+            if event.value:
+                return
+            if kind == "condition":
+                self._change(lambda bench: bench.remove_condition(name, sentence))
+            else:
+                self._change(lambda bench: bench.remove_effect(name, sentence))
+
+        return handler
+
+    def _switched(self, name: str, role: str) -> Callable[[Any], None]:
+        def handler(event: Any) -> None:
+            change = Generalise(role) if event.value else Specialise(role)
+            self._change(lambda bench: bench.change(name, change))
+
+        return handler
+
+    @staticmethod
+    def _adding(name: str, sentence: str) -> Callable[[Workbench], Any]:
+        return lambda bench: bench.add_condition(name, sentence)
+
+    def _doing(self, operation: Callable[[Workbench], Any]) -> Callable[[], None]:
+        return lambda: self._change(operation)
+
+    def _change(self, operation: Callable[[Workbench], Any]) -> None:
+        async def change() -> None:
+            await self.session.call(operation, "changing the action")
+            await self._show_actions()
+
+        self._spawn(change())
+
+    # -- ask: goals, plans, why ---------------------------------------------------------------
+
+    def _ask_panel(self) -> None:
+        scene = self.session.scene
+        self.goal_box = ui.column().classes("w-full gap-1")
+        self._blocks = [b.name for b in scene.blocks] or [f"{c}_block" for c in COLOURS]
+        self._supports = [z.name for z in scene.zones]
+        with ui.row().classes("gap-1"):
+            ui.button("+ fact", on_click=self._add_goal_row).props("dense flat")
+        self._add_goal_row()
+        self.goal_text = ui.input("…or say it", placeholder="the red block is on zone A").classes(
+            "w-full"
+        )
+        with ui.row().classes("gap-2"):
+            ui.button("Plan", on_click=self._plan).props("id=plan-button color=primary")
+            ui.button("Why no plan?", on_click=self._why)
+        self.plan_box = ui.column().classes("w-full gap-1").props("id=plan")
+
+    def _add_goal_row(self) -> None:
+        with self.goal_box, ui.row().classes("items-center gap-1 no-wrap"):
+            ui.label("the")
+            block = ui.select(
+                {b: b.replace("_", " ") for b in self._blocks}, value=self._blocks[0]
+            ).props("dense")
+            ui.label("is on zone")
+            where = ui.select(self._supports, value=self._supports[0]).props("dense")
+        self.goal_rows.append((block, where))
+
+    def _goal(self) -> str:
+        text = (self.goal_text.value or "").strip()
+        if text:
+            return text
+        facts = [f"the {b.value.replace('_', ' ')} is on zone {w.value}" for b, w in self.goal_rows]
+        return " and ".join(facts)
+
+    def _plan(self) -> None:
+        goal = self._goal()
+
+        async def plan() -> None:
+            def ask(bench: Workbench) -> Any:
+                bench.set_goal(goal)
+                return bench.plan()
+
+            self.started_at = time.monotonic()
+            try:
+                await self.session.call(ask, "planning")
+            finally:
+                self.started_at = None
+            await self._show_plan()
+
+        self._spawn(plan())
+
+    def _why(self) -> None:
+        async def why() -> None:
+            await self.session.call(lambda bench: bench.why_no_plan(), "explaining")
+            await self._show_plan()
+
+        self._spawn(why())
+
+    async def _show_plan(self) -> None:
+        def read(bench: Workbench) -> dict[str, Any]:
+            result, task = bench.last_plan, bench.last_task
+            out: dict[str, Any] = {"goal": bench.goal_text() if bench.goal else ""}
+            if result is not None and task is not None:
+                out["solved"] = result.solved
+                out["outcome"] = result.outcome.value
+                if result.plan is not None:
+                    out["steps"] = [bench.step_sentence(task, s) for s in result.plan.steps]
+            explanation = bench.session.explanation
+            if explanation is not None:
+                out["why"] = explanation.lines()
+            out["fixes"] = bench.fixes
+            return out
+
+        shown = await self.session.call(read)
+        self.plan_box.clear()
+        with self.plan_box:
+            if shown["goal"]:
+                ui.label(f"Goal: {shown['goal']}").classes("text-sm")
+            if "solved" in shown:
+                if shown["solved"]:
+                    ui.label(f"Plan: {len(shown['steps'])} step(s), validated against the model")
+                    with ui.element("ol").classes("step-list list-decimal pl-6"):
+                        for step in shown["steps"]:
+                            ui.html(f"<li>{_escape(step)}</li>")
+                else:
+                    ui.label(f"No plan ({shown['outcome']}).").classes("text-red-700")
+            for line in shown.get("why", []):
+                ui.label(line).classes("text-sm")
+            self._fix_buttons(shown["fixes"])
+
+    def _fix_buttons(self, fixes: Sequence[Fix]) -> None:
+        for fix in fixes:
+            with ui.row().classes("items-center gap-1 no-wrap"):
+                ui.button(fix.text, on_click=lambda f=fix: self._accept(f)).props(
+                    "dense color=amber-8 no-caps"
+                )
+                ui.label(fix.reason).classes("text-xs")
+
+    def _accept(self, fix: Fix) -> None:
+        async def accept() -> None:
+            self.started_at = time.monotonic()
+            try:
+                await self.session.call(lambda bench: bench.accept(fix), "applying the fix")
+            finally:
+                self.started_at = None
+            await self._show_actions()
+            await self._show_plan()
+            await self._show_run()
+
+        self._spawn(accept())
+
+    # -- run ----------------------------------------------------------------------------------
+
+    def _run_panel(self) -> None:
+        with ui.row().classes("gap-2"):
+            ui.button("Step", on_click=self._step)
+            ui.button("Run", on_click=self._run_all).props("color=primary id=run-button")
+            ui.button("Stop", on_click=self._stop_run).props("color=red")
+        self.progress = ui.label("").props("id=progress")
+        self.run_box = ui.column().classes("w-full gap-1").props("id=run")
+
+    def _step(self) -> None:
+        async def step() -> None:
+            await self.session.call(self.session.live(lambda bench: bench.step()), "executing")
+            await self._show_run()
+
+        self._spawn(step())
+
+    def _run_all(self) -> None:
+        async def run() -> None:
+            self.session.stop_requested.clear()
+            await self.session.call(self.session.live(self.session.run_to_end), "executing")
+            await self._show_run()
+            await self._show_actions()
+
+        self._spawn(run())
+
+    def _stop_run(self) -> None:
+        self.session.stop_requested.set()
+
+    async def _show_run(self) -> None:
+        def read(bench: Workbench) -> dict[str, Any]:
+            execution = bench.last_execution
+            out: dict[str, Any] = {"fixes": bench.fixes}
+            if execution is not None:
+                out["outcome"] = execution.outcome
+                out["messages"] = execution.messages
+                out["diagnosis"] = execution.diagnosis.lines() if execution.diagnosis else []
+            return out
+
+        shown = await self.session.call(read)
+        self.run_box.clear()
+        with self.run_box:
+            outcome = shown.get("outcome")
+            if outcome is not None:
+                colour = "text-green-700" if outcome is Outcome.SUCCESS else "text-red-700"
+                text = (
+                    "the goal is reached (as perceived)"
+                    if outcome is Outcome.SUCCESS
+                    else outcome.value
+                )
+                ui.label(f"Run finished: {text}").classes(f"font-bold {colour}")
+            for line in shown.get("messages", []):
+                ui.label(line).classes("text-sm")
+            for line in shown.get("diagnosis", []):
+                ui.label(line).classes("text-sm font-mono")
+            self._fix_buttons(shown["fixes"])
+
+    # -- log and PDDL ---------------------------------------------------------------------------
+
+    def _log_panel(self) -> None:
+        ui.button("Export the session (JSON)", on_click=self._export_log).props("dense flat")
+        self.log = ui.log(max_lines=500).classes("w-full h-96 text-xs").props("id=log")
+
+    def _export_log(self) -> None:
+        data = json.dumps(self.session.log_json(), indent=2)
+        ui.download.content(data, "demoplan-session.json", "application/json")
+
+    def _pddl_panel(self) -> None:
+        self.pddl = ui.code("", language="lisp").classes("w-full text-xs")
+        with ui.row():
+            ui.button("Refresh", on_click=lambda: self._spawn(self._show_pddl())).props(
+                "dense flat"
+            )
+            ui.button("Export domain", on_click=self._export_pddl).props("dense flat")
+
+    async def _show_pddl(self) -> None:
+        text = await self.session.call(lambda bench: bench.domain_pddl() if bench.actions else "")
+        self.pddl.set_content(text or "; no action taught yet")
+
+    def _export_pddl(self) -> None:
+        async def export() -> None:
+            text = await self.session.call(lambda bench: bench.domain_pddl())
+            ui.download.content(text, "domain.pddl", "text/plain")
+
+        self._spawn(export())
+
+    # -- events from the session --------------------------------------------------------------
+
+    def _on_event(self, event: Event) -> None:
+        self._log_line(event)
+        if event.kind is EventKind.PERCEIVED:
+            self.seen.set_text(event.text)
+        elif event.kind is EventKind.STEP_DONE:
+            self.progress.set_text(
+                f"step {event.data['index']} of {event.data['total']}: {event.data['step']}"
+                + ("" if event.data["ok"] else " — not as the model predicted")
+            )
+        elif event.kind is EventKind.RUN_STARTED or event.kind is EventKind.RUN_FINISHED:
+            self.progress.set_text(event.text)
+        elif event.kind in (
+            EventKind.ACTION_LEARNED,
+            EventKind.ACTION_CHANGED,
+            EventKind.ACTION_SAVED,
+        ):
+            self._spawn(self._show_pddl())
+
+    def _log_line(self, event: Event) -> None:
+        if event.kind is EventKind.FRAME:
+            return
+        stamp = time.strftime("%H:%M:%S", time.localtime(event.time))
+        self.log.push(f"{stamp} {event.kind.value}: {event.text}")
+
+    def _log_text(self, text: str) -> None:
+        self.log.push(f"{time.strftime('%H:%M:%S')} you: {text}")
+
+    async def _show_seen(self) -> None:
+        text = await self.session.call(lambda bench: bench.describe_state(bench.perceive().state))
+        self.seen.set_text(text)
+
+    def _refresh_status(self) -> None:
+        busy = self.session.busy
+        self.spinner.visible = bool(busy)
+        if busy and self.started_at is not None:
+            self.status.set_text(f"{busy}… {time.monotonic() - self.started_at:.1f} s")
+        else:
+            self.status.set_text(f"{busy}…" if busy else "ready")
+
+    def _refresh_camera(self) -> None:
+        if self.session.camera_version != getattr(self, "_camera_version", None):
+            self._camera_version = self.session.camera_version
+            self.camera.set_source(f"/studio/camera.png?v={self._camera_version}")
+
+    # -- helpers ------------------------------------------------------------------------------
+
+    def _call(self, operation: Callable[[Workbench], Any], busy: str) -> None:
+        self._spawn(self.session.call(operation, busy))
+
+    def _spawn(self, work: Awaitable[Any]) -> None:
+        async def guarded() -> None:
+            try:
+                await work
+            except DemoplanError as exc:
+                ui.notify(str(exc), type="warning", multi_line=True)
+
+        asyncio.get_event_loop().create_task(guarded())
+
+
+def _rotation(quaternion: Sequence[float]) -> list[list[float]]:
+    w, x, y, z = quaternion
+    return [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ]
+
+
+def _escape(text: str) -> str:
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
