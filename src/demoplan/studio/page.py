@@ -75,6 +75,7 @@ class StudioPage:
                         ui.label("The robot sees").classes("font-bold")
                         self.seen = ui.label("").props("id=seen").classes("text-sm")
                 self._teleop_pad()
+                self._arrange_panel()
             with ui.column().classes("w-5/12 gap-2"):
                 with ui.tabs().classes("w-full") as tabs:
                     teach = ui.tab("Teach")
@@ -185,6 +186,9 @@ class StudioPage:
         cup = shot.arm[-1]
         self.cup.move(cup[0], cup[1], cup[2]).rotate_R(_rotation(cup[3:]))
         self.target.move(*shot.cup_target)
+        x, y, z = shot.cup
+        held = f", holding the {shot.held.replace('_', ' ')}" if shot.held else ""
+        self.cup_label.set_text(f"cup at {x:.3f} {y:.3f} {z:.3f}{held}")
 
     def _on_drag(self, event: SceneDragEventArguments) -> None:
         name = event.object_name or ""
@@ -203,8 +207,8 @@ class StudioPage:
         with ui.row().classes("items-center gap-1"):
             ui.label("Arm:").classes("font-bold")
             for text, delta in (
-                ("←", (0.0, STEP, 0.0)),
-                ("→", (0.0, -STEP, 0.0)),
+                ("←", (0.0, -STEP, 0.0)),
+                ("→", (0.0, STEP, 0.0)),
                 ("↑", (-STEP, 0.0, 0.0)),
                 ("↓", (STEP, 0.0, 0.0)),
                 ("Up", (0.0, 0.0, STEP)),
@@ -215,6 +219,7 @@ class StudioPage:
             ui.button(
                 "Park", on_click=lambda: self._call(lambda b: self.session.park(), "parking")
             ).props("dense outline")
+            self.cup_label = ui.label("").props("id=cup").classes("text-xs font-mono")
         with ui.row().classes("items-center gap-2"):
             self.name_input = (
                 ui.input("Action name", value=self.action_name).props("dense").classes("w-40")
@@ -228,9 +233,10 @@ class StudioPage:
         if not event.action.keydown:
             return
         step = STEP / 4 if event.modifiers.shift else STEP
+        # As the camera shows the cell: left and right along y, up and down the screen along x.
         moves = {
-            "ArrowLeft": (0.0, step, 0.0),
-            "ArrowRight": (0.0, -step, 0.0),
+            "ArrowLeft": (0.0, -step, 0.0),
+            "ArrowRight": (0.0, step, 0.0),
             "ArrowUp": (-step, 0.0, 0.0),
             "ArrowDown": (step, 0.0, 0.0),
             "PageUp": (0.0, 0.0, step),
@@ -271,6 +277,25 @@ class StudioPage:
         self._spawn(stop())
 
     # -- teach: the learned action ------------------------------------------------------------
+
+    def _arrange_panel(self) -> None:
+        """Where the blocks stand: a person sets the cell out (or drags blocks in the view)."""
+        scene = self.session.scene
+        choices = {"": "not in the cell", **{z.name: f"zone {z.name}" for z in scene.zones}}
+        with ui.row().classes("items-center gap-1"):
+            ui.label("Set the cell out:").classes("font-bold")
+            self.placements: dict[str, Any] = {}
+            for block in scene.blocks:
+                ui.label(block.name.replace("_", " "))
+                where = block.zone or ""
+                self.placements[block.name] = ui.select(choices, value=where).props(
+                    f"dense data-block={block.name}"
+                )
+            ui.button("Arrange", on_click=self._arrange).props("dense outline id=arrange")
+
+    def _arrange(self) -> None:
+        placements = {name: s.value for name, s in self.placements.items() if s.value}
+        self._call(lambda bench: bench.arrange(placements), "setting the cell out")
 
     def _teach_panel(self) -> None:
         self.action_select = ui.select([], label="Action", on_change=self._pick_action).classes(

@@ -58,6 +58,8 @@ class Snapshot:
     blocks: dict[str, tuple[tuple[float, ...], tuple[float, ...]]]  # name → (xyz, wxyz)
     arm: tuple[tuple[float, ...], ...]  # per ARM_BODIES: x, y, z, qw, qx, qy, qz
     cup_target: tuple[float, float, float]
+    #: Where the cup's face is (the point that takes hold of a block).
+    cup: tuple[float, float, float]
     suction: bool
     held: str | None
 
@@ -150,8 +152,10 @@ class StudioSession:
 
     def submit(self, fn: Callable[[Workbench], T], busy: str = "") -> Future[T]:
         assert self._pool is not None, "the session is not open"
+        self._queued += 1
 
         def run() -> T:
+            self._queued -= 1
             self.busy = busy
             try:
                 return fn(self.bench)
@@ -205,6 +209,7 @@ class StudioSession:
         }
         arm = tuple((*map(float, p), *map(float, q)) for p, q in cell.body_poses(ARM_BODIES))
         x, y, z = (float(v) for v in np.asarray(cell.ee_target))
+        cx, cy, cz = (float(v) for v in cell.ee_pose().position)
         previous = self.snapshot
         moved = (
             previous is None
@@ -220,6 +225,7 @@ class StudioSession:
                 blocks,
                 arm,
                 (x, y, z),
+                (cx, cy, cz),
                 cell.suction,
                 cell.held,
             )
@@ -247,6 +253,9 @@ class StudioSession:
             self.camera_version += 1
 
     _pictured: int = -1
+    #: Calls waiting for the simulation thread, and whether the arm is being let settle.
+    _queued: int = 0
+    _settling: bool = False
 
     # -- what pages ask for (each runs on the simulation thread) -----------------------------
 
@@ -261,20 +270,43 @@ class StudioSession:
         return self.bench.events.to_json()
 
     def nudge(self, delta: np.ndarray) -> None:
-        """Teleoperation: move the cup's target by `delta` and let the arm follow a moment."""
+        """Teleoperation: move the cup's target by `delta`; the arm follows in real time (and
+        goes on following once the keys stop: `_settle`)."""
         cell = self.world.cell
         cell.set_ee_target(np.asarray(cell.ee_target) + delta)
-        self._follow(0.3)
+        self._follow(0.02)
+        self._settle_soon()
 
     def move_target(self, goal: np.ndarray) -> None:
         cell = self.world.cell
         cell.set_ee_target(np.clip(goal, cell.workspace.low, cell.workspace.high))
-        self._follow(1.0)
+        self._settle_soon()
 
     def toggle_suction(self) -> None:
         cell = self.world.cell
         cell.set_suction(not cell.suction)
         self._follow(0.1)
+
+    def _settle_soon(self) -> None:
+        if not self._settling and self._pool is not None:
+            self._settling = True
+            self._pool.submit(self._settle)
+
+    def _settle(self) -> None:
+        """Let the arm reach its target, a little at a time, giving way to whatever a person
+        asks meanwhile (the next key press, say) and coming back after it."""
+        self._settling = False
+        cell = self.world.cell
+        for _ in range(60):  # at most 3 s at a time
+            if self._queued:
+                self._settle_soon()
+                return
+            before = cell.ee_pose().position
+            self._follow(0.05)
+            here = cell.ee_pose().position
+            close = float(np.linalg.norm(here - np.asarray(cell.ee_target))) < 0.002
+            if close and float(np.linalg.norm(here - before)) < 0.0005:
+                return
 
     def park(self) -> None:
         self._pace.start(self.world.cell.time)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +40,7 @@ from demoplan.library import ActionLibrary, SavedAction
 from demoplan.pddl.writer import domain_to_pddl, operator_to_pddl
 from demoplan.planning import Plan, Planner, PlanResult, plan
 from demoplan.planning.base import Step
-from demoplan.scene.model import Scene
+from demoplan.scene.model import Block, Scene
 from demoplan.scene.state import scene_objects
 from demoplan.skills.keyframes import learn_move_skill
 from demoplan.workbench.events import Event, EventKind, EventLog
@@ -197,6 +197,27 @@ class Workbench:
             target=target,
         )
         return self.perceive()
+
+    def arrange(self, placements: Mapping[str, str]) -> Percept:
+        """A person sets the blocks out: each named block on the zone (or the block) given;
+        the scene's other blocks leave the cell."""
+        base = self.world.scene
+        zones = {z.name for z in base.zones}
+        sizes = {b.name: b.size for b in base.blocks}
+        blocks = []
+        for name, target in placements.items():
+            colour = name.removesuffix("_block")
+            size = sizes.get(name, Block(colour).size)
+            on_zone = target in zones
+            blocks.append(
+                Block(
+                    colour,
+                    zone=target if on_zone else None,
+                    on=None if on_zone else target,
+                    size=size,
+                )
+            )
+        return self.load_scene(replace(base, blocks=tuple(blocks)))
 
     def describe_state(self, state: frozenset[Atom]) -> str:
         objects = scene_objects(self.scene)
@@ -538,7 +559,6 @@ class Workbench:
                 seconds=result.seconds,
             )
         else:
-            self.session.fixes = []
             self.emit(EventKind.NO_PLAN, f"no plan ({result.outcome.value})")
         return result
 
@@ -699,6 +719,8 @@ class Workbench:
         if not fixes:
             raise DemoplanError("no fix to accept")
         changed = [self.change(fix.action, fix.change).name for fix in fixes]
+        # The other suggestions stay on offer until the next run or explanation.
+        self.session.fixes = [f for f in self.session.fixes if f not in fixes]
         if self.library is not None:
             for name in dict.fromkeys(changed):
                 self.save(name)
