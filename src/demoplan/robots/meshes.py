@@ -81,9 +81,10 @@ def simplify(vertices: np.ndarray, faces: np.ndarray, budget: int) -> tuple[np.n
     return best
 
 
-def robot_meshes(model: Any, budget: int = 18_000) -> list[BodyMesh]:
-    """The visual meshes of the model's robot: one per moving link, one for the rest, within
-    `budget` triangles in all (shared in proportion to each part's size)."""
+def robot_meshes(model: Any, data: Any, budget: int = 18_000) -> list[BodyMesh]:
+    """The visual meshes of the model's robot: one per moving link, one for the rest (posed as
+    in `data`: the left arm tucked), within `budget` triangles in all (shared in proportion to
+    each part's size)."""
     import mujoco
 
     parts: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
@@ -97,7 +98,7 @@ def robot_meshes(model: Any, budget: int = 18_000) -> list[BodyMesh]:
         vertices = model.mesh_vert[start : start + count].astype(float)
         fstart, fcount = model.mesh_faceadr[mesh], model.mesh_facenum[mesh]
         faces = model.mesh_face[fstart : fstart + fcount].astype(np.int64)
-        placed = _in_body_frame(model, geom, vertices, key == "robot")
+        placed = _in_body_frame(model, data, geom, vertices, key == "robot")
         parts.setdefault(key, []).append((placed, faces, model.geom_rgba[geom][:3]))
     total = sum(len(f) for pieces in parts.values() for _, f, _ in pieces)
     meshes = []
@@ -110,9 +111,11 @@ def robot_meshes(model: Any, budget: int = 18_000) -> list[BodyMesh]:
     return meshes
 
 
-def _in_body_frame(model: Any, geom: int, vertices: np.ndarray, world: bool) -> np.ndarray:
-    """A mesh geom's vertices in its body's frame (`world`: in the world frame, for the parts
-    that never move, posed as the model is built)."""
+def _in_body_frame(
+    model: Any, data: Any, geom: int, vertices: np.ndarray, world: bool
+) -> np.ndarray:
+    """A mesh geom's vertices in its body's frame (`world`: in the world frame, posed as in
+    `data`, for the parts that never move)."""
     import mujoco
 
     rotation = np.zeros(9)
@@ -120,8 +123,6 @@ def _in_body_frame(model: Any, geom: int, vertices: np.ndarray, world: bool) -> 
     local = vertices @ rotation.reshape(3, 3).T + model.geom_pos[geom]
     if not world:
         return np.asarray(local)
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
     body = int(model.geom_bodyid[geom])
     return np.asarray(local @ data.xmat[body].reshape(3, 3).T + data.xpos[body])
 

@@ -17,6 +17,8 @@ from demoplan.studio.auth import TokenGate, is_loopback, new_token
 from demoplan.studio.session import StudioSession
 
 MANIFEST = "meshes.json"
+#: Changes when the way the meshes are made changes, so that old ones are made again.
+MESH_VERSION = 2
 
 
 def arm_parts(session: StudioSession, folder: Path) -> list[dict[str, Any]]:
@@ -25,12 +27,15 @@ def arm_parts(session: StudioSession, folder: Path) -> list[dict[str, Any]]:
 
     manifest = folder / MANIFEST
     if manifest.exists():
-        parts: list[dict[str, Any]] = json.loads(manifest.read_text())
-        if all((folder / Path(p["url"]).name).exists() for p in parts):
+        kept = json.loads(manifest.read_text())
+        parts: list[dict[str, Any]] = kept.get("parts", []) if isinstance(kept, dict) else []
+        fresh = isinstance(kept, dict) and kept.get("version") == MESH_VERSION
+        if fresh and parts and all((folder / Path(p["url"]).name).exists() for p in parts):
             return parts
 
     def build(bench: Any) -> list[dict[str, Any]]:
-        meshes = robot_meshes(session.world.cell.model)
+        cell = session.world.cell
+        meshes = robot_meshes(cell.model, cell.data)
         order = ["robot", *MOVING]
         meshes.sort(key=lambda m: order.index(m.name) if m.name in order else len(order))
         made = []
@@ -43,7 +48,7 @@ def arm_parts(session: StudioSession, folder: Path) -> list[dict[str, Any]]:
     parts = session.submit(build, "preparing the arm's meshes").result()
     from demoplan.files import write_atomically
 
-    write_atomically(manifest, json.dumps(parts, indent=1))
+    write_atomically(manifest, json.dumps({"version": MESH_VERSION, "parts": parts}, indent=1))
     return parts
 
 

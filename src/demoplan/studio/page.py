@@ -102,6 +102,8 @@ class StudioPage:
             js_handler="(e) => { if ([' ', 'PageUp', 'PageDown', 'ArrowUp', 'ArrowDown']"
             ".includes(e.key)) e.event.preventDefault(); }",
         )
+        for event in self.session.history:  # what happened before this tab was opened
+            self._log_line(event)
         self.session.listeners.append(self._on_event)
         ui.context.client.on_disconnect(self._forget)
         ui.timer(1.0 / self.session.fps, self._refresh_view)
@@ -113,8 +115,6 @@ class StudioPage:
         await self._show_seen()
         await self._show_actions()
         await self._show_plan()
-        for event in list(self.session.history):
-            self._log_line(event)
 
     def _forget(self) -> None:
         if self._on_event in self.session.listeners:
@@ -132,7 +132,7 @@ class StudioPage:
             on_drag_end=self._on_drag,
             background_color="#dde3ea",
             fps=30,
-        ).props("id=cell-view")
+        ).classes("cell-view")
         with self.view:
             (cx, cy), (hx, hy) = table.center, table.half_size
             self.view.box(2 * hx, 2 * hy, 0.04).material("#f4f1ea").move(
@@ -166,8 +166,11 @@ class StudioPage:
                 .with_name(TARGET)
             )
         self.view.move_camera(
-            x=1.9, y=-0.35, z=1.75, look_at_x=0.55, look_at_y=-0.35, look_at_z=0.8, duration=0
+            x=1.45, y=-0.35, z=1.45, look_at_x=0.5, look_at_y=-0.35, look_at_z=0.85, duration=0
         )
+        # The browser's scene starts empty whenever it (re)connects; the arm's poses are sent
+        # by the view's own calls, which it does not replay: send them again.
+        self.view.on("init", lambda: setattr(self, "seen_version", -1))
 
     def _refresh_view(self) -> None:
         shot = self.session.snapshot
@@ -190,16 +193,42 @@ class StudioPage:
         held = f", holding the {shot.held.replace('_', ' ')}" if shot.held else ""
         self.cup_label.set_text(f"cup at {x:.3f} {y:.3f} {z:.3f}{held}")
 
-    def _on_drag(self, event: SceneDragEventArguments) -> None:
+    async def _on_drag(self, event: SceneDragEventArguments) -> None:
         name = event.object_name or ""
         if name.startswith(BLOCK_PREFIX):
             block = name.removeprefix(BLOCK_PREFIX)
-            x, y = event.x, event.y
+            camera = await self.view.get_camera()
+            x, y = self._dropped_at(*self._on_table(camera, (event.x, event.y, event.z)))
             self.session.by_hand(lambda cell: cell.put_block(block, x, y, settle=False))
-            self._log_text(f"you put the {block.replace('_', ' ')} down by hand")
+            self._log_text(
+                f"you put the {block.replace('_', ' ')} down by hand at ({x:.2f}, {y:.2f})"
+                f" (let go at {event.x:.2f}, {event.y:.2f}, {event.z:.2f})"
+            )
         elif name == TARGET:
             goal = np.array([event.x, event.y, event.z])
             self._call(lambda bench: self.session.move_target(goal), "moving the arm")
+
+    def _on_table(self, camera: Any, point: Sequence[float]) -> tuple[float, float]:
+        """Where the line of sight through a dragged object's last position meets the table:
+        the view drags in a plane facing the camera, a hand puts things on the table."""
+        eye = np.array([camera["position"][k] for k in ("x", "y", "z")], dtype=float)
+        seen = np.asarray(point, dtype=float)
+        table = self.session.scene.table.height + 0.02
+        ray = seen - eye
+        if abs(ray[2]) < 1e-9:
+            return float(seen[0]), float(seen[1])
+        t = (table - eye[2]) / ray[2]
+        x, y, _ = eye + t * ray
+        return float(x), float(y)
+
+    def _dropped_at(self, x: float, y: float) -> tuple[float, float]:
+        """Where a block dropped by hand comes down: on the zone the hand let go over (within
+        8 cm of its centre: a person aims at the zone), else where it was let go."""
+        zones = self.session.scene.zones
+        nearest = min(zones, key=lambda z: math.hypot(z.x - x, z.y - y), default=None)
+        if nearest is not None and math.hypot(nearest.x - x, nearest.y - y) < 0.08:
+            return nearest.x, nearest.y
+        return x, y
 
     # -- teleoperation ------------------------------------------------------------------------
 
@@ -413,7 +442,7 @@ class StudioPage:
 
     def _ask_panel(self) -> None:
         scene = self.session.scene
-        self.goal_box = ui.column().classes("w-full gap-1")
+        self.goal_box = ui.column().classes("w-full gap-1").props("id=goal-rows")
         self._blocks = [b.name for b in scene.blocks] or [f"{c}_block" for c in COLOURS]
         self._supports = [z.name for z in scene.zones]
         with ui.row().classes("gap-1"):
@@ -614,9 +643,9 @@ class StudioPage:
         if event.kind is EventKind.PERCEIVED:
             self.seen.set_text(event.text)
         elif event.kind is EventKind.STEP_DONE:
+            done = "done" if event.data["ok"] else "did not do what the model predicted"
             self.progress.set_text(
-                f"step {event.data['index']} of {event.data['total']}: {event.data['step']}"
-                + ("" if event.data["ok"] else " — not as the model predicted")
+                f"step {event.data['index']} of {event.data['total']} {done}: {event.data['step']}"
             )
         elif event.kind is EventKind.RUN_STARTED or event.kind is EventKind.RUN_FINISHED:
             self.progress.set_text(event.text)

@@ -16,6 +16,7 @@ simulation keeps to real time (`speed` × the wall clock), so motions can be fol
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import queue
 import threading
 import time
@@ -27,6 +28,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from demoplan.errors import DemoplanError
 from demoplan.execution.cell import CellWorld
 from demoplan.library import ActionLibrary
 from demoplan.planning import Planner, make_planner
@@ -157,12 +159,15 @@ class StudioSession:
         def run() -> T:
             self._queued -= 1
             self.busy = busy
+            before = self.version
             try:
                 return fn(self.bench)
             finally:
                 self.busy = ""
                 self._take_snapshot(force=True)
                 self._take_picture(force=True)
+                if self.version != before:
+                    self._look()
 
         return self._pool.submit(run)
 
@@ -258,6 +263,11 @@ class StudioSession:
     _settling: bool = False
 
     # -- what pages ask for (each runs on the simulation thread) -----------------------------
+
+    def _look(self) -> None:
+        """Let the camera read the cell again after it changed, so pages say what it sees."""
+        with contextlib.suppress(DemoplanError):  # a look for the page never fails the call
+            self.bench.perceive()
 
     def world_scene(self) -> Scene:
         return self.world.scene

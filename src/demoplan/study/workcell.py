@@ -232,7 +232,12 @@ def _report_lines(event: Event, frames: dict[int, str], shown_scene: bool) -> li
         if data.get("diagnosis"):
             out += ["Diagnosis:", "", *[f"    {x}" for x in data["diagnosis"]], ""]
         return out
-    if kind in (EventKind.SECTION, EventKind.RUN_STARTED, EventKind.ACTION_SAVED):
+    if kind in (
+        EventKind.SECTION,
+        EventKind.RUN_STARTED,
+        EventKind.STEP_STARTED,
+        EventKind.ACTION_SAVED,
+    ):
         return []
     if kind is EventKind.PERCEIVED:
         return [f"The camera sees: {text}.", ""] if shown_scene else []

@@ -614,6 +614,7 @@ class Workbench:
         executor = Executor(self.world, self.planner, self._evidence(), say=self.say)
         run = executor.start(task, result.plan)
         self.session.run = run
+        self.session.fixes = []  # a new run: the last one's suggestions are gone
         self.emit(EventKind.RUN_STARTED, f"executing {len(result.plan)} step(s)")
         return run
 
@@ -621,6 +622,13 @@ class Workbench:
         """Perform the next step of the run (starting one if needed)."""
         run = self.running or self.start_run()
         total = run.index + len(run.steps)
+        if run.steps:
+            self.emit(
+                EventKind.STEP_STARTED,
+                f"executing step {run.index + 1} of {total}",
+                index=run.index + 1,
+                total=total,
+            )
         record = run.step()
         if record is not None:
             self._report_step(run, record, total)

@@ -25,6 +25,7 @@ class EventKind(Enum):
     PLANNED = "planned"
     NO_PLAN = "no plan"
     RUN_STARTED = "run started"
+    STEP_STARTED = "step started"
     STEP_DONE = "step done"
     NARRATION = "narration"
     RUN_FINISHED = "run finished"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from demoplan.workbench.events import Event, EventKind
 
-_QUIET = (EventKind.FRAME, EventKind.RUN_STARTED, EventKind.SCENE_LOADED)
+_QUIET = (EventKind.FRAME, EventKind.RUN_STARTED, EventKind.SCENE_LOADED, EventKind.STEP_STARTED)
 
 
 class Narrator:

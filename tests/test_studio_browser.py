@@ -1,0 +1,262 @@
+"""The studio in a real browser: a new user does the paper's four scenarios with clicks and key
+presses only; a block moved by hand during a run; reloads and second tabs; the token.
+
+Chromium is Debian's (`make test` installs it), driven by Playwright; screenshots of every stage
+are saved (build/artifacts, or $DEMOPLAN_ARTIFACTS).
+"""
+
+from __future__ import annotations
+
+import re
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from playwright.sync_api import Browser, Page, expect, sync_playwright
+
+from demoplan.cli import main
+from studio_browser import (
+    CHROMIUM,
+    FLAGS,
+    Hands,
+    Studio,
+    arrange,
+    choose,
+    drag,
+    screen_position,
+    shot,
+    world_to_screen,
+)
+
+pytestmark = pytest.mark.slow
+TABLE = 0.75
+BLOCK = 0.045
+LONG = 120_000  # ms: a run of several steps in real time, on a loaded machine
+
+
+@pytest.fixture(scope="module")
+def studio(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Studio]:
+    server = Studio(tmp_path_factory.mktemp("library"))
+    yield server
+    server.close()
+
+
+@pytest.fixture(scope="module")
+def taught(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Studio]:
+    """A studio whose library already holds the paper's final moveObject, taught on the command
+    line, so the tests of it do not depend on the scenarios' test."""
+    library = tmp_path_factory.mktemp("taught")
+    flags = ["--library", str(library)]
+    assert main(["teach", "moveObject", "--block", "red_block", "--to", "A", *flags]) == 0
+    edits = ["--generalise", "obj", "--generalise", "from", "--generalise", "to",
+             "--add", "zone ?to is empty", "--add-effect", "zone ?from is empty",
+             "--add-effect", "zone ?to is not empty"]  # fmt: skip
+    assert main(["actions", "edit", "moveObject", *edits, *flags]) == 0
+    server = Studio(library)
+    yield server
+    server.close()
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Browser]:
+    # Module scope: the sync API keeps an event loop of its own for as long as it runs.
+    with sync_playwright() as p:
+        launched = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        yield launched
+        launched.close()
+
+
+def open_page(browser: Browser, server: Studio) -> Page:
+    opened = browser.new_page(viewport={"width": 1500, "height": 1000})
+    opened.goto(server.url)
+    expect(opened.locator("#cup")).to_contain_text("cup at", timeout=30_000)
+    return opened
+
+
+@pytest.fixture
+def page(browser: Browser, studio: Studio) -> Iterator[Page]:
+    opened = open_page(browser, studio)
+    yield opened
+    opened.close()
+
+
+@pytest.fixture
+def taught_page(browser: Browser, taught: Studio) -> Iterator[Page]:
+    opened = open_page(browser, taught)
+    yield opened
+    opened.close()
+
+
+def plan(page: Page, *facts: tuple[str, str]) -> None:
+    """Ask for a goal with the menus ("the [block] is on zone [Z]"), then Plan."""
+    page.get_by_role("tab", name="Ask").click()
+    rows = page.locator("#goal-rows .q-select")
+    while rows.count() < 2 * len(facts):
+        page.get_by_role("button", name="+ fact").click()
+    for i, (block, zone) in enumerate(facts):
+        choose(page, rows.nth(2 * i), f"{block} block")
+        choose(page, rows.nth(2 * i + 1), zone)
+    page.get_by_role("button", name="Plan", exact=True).click()
+
+
+def run(page: Page) -> None:
+    page.get_by_role("tab", name="Run").click()
+    page.get_by_role("button", name="Run", exact=True).click()
+
+
+def test_a_new_user_does_the_papers_four_scenarios(page: Page) -> None:
+    shot(page, "0-start")
+    expect(page.get_by_text("No action yet")).to_be_visible()
+
+    # 1. Teach moveObject: teleoperate the red block from D to A with the keys.
+    hands = Hands(page)
+    page.get_by_role("button", name="Record").click()
+    top = TABLE + BLOCK
+    hands.go(z=1.00)
+    hands.go(x=0.62, y=-0.15)
+    hands.go(z=top + 0.005)
+    hands.suction()
+    expect(page.locator("#cup")).to_contain_text("holding the red block")
+    hands.go(z=top + 0.10)
+    shot(page, "1-carrying")
+    hands.go(y=-0.55)
+    hands.go(z=top + 0.006)
+    hands.suction()
+    hands.go(z=top + 0.12)
+    page.get_by_role("button", name="Stop").click()
+    card = page.locator("#action-card")
+    expect(card).to_contain_text("the red block is on zone D", timeout=60_000)
+    expect(card).to_contain_text("the red block is on zone A")
+    expect(card).to_contain_text("held in every of your demonstrations")
+    shot(page, "1-taught")
+
+    # 2. A blue block on D: refused, explained, generalised with one click, then moved.
+    arrange(page, red="", blue="D")
+    expect(page.locator("#seen")).to_have_text("the blue block is on zone D", timeout=30_000)
+    plan(page, ("blue", "A"))
+    expect(page.locator("#plan")).to_contain_text("No plan", timeout=30_000)
+    page.get_by_role("button", name="Why no plan?").click()
+    fix = page.get_by_role("button", name=re.compile("let the red block"))
+    expect(fix).to_be_visible(timeout=30_000)
+    shot(page, "2-refused")
+    fix.click()
+    expect(page.locator("#plan")).to_contain_text("Plan: 1 step(s)", timeout=30_000)
+    run(page)
+    expect(page.locator("#run")).to_contain_text("the goal is reached", timeout=LONG)
+    expect(page.locator("#seen")).to_have_text("the blue block is on zone A", timeout=30_000)
+    shot(page, "2-moved")
+
+    # 3. Blue on A, red on D: red lands on blue; the fix "zone A is empty" in one click.
+    arrange(page, red="D", blue="A")
+    expect(page.locator("#seen")).to_have_text(
+        "the blue block is on zone A; the red block is on zone D", timeout=30_000
+    )
+    plan(page, ("red", "A"))
+    expect(page.locator("#plan")).to_contain_text("Plan: 1 step(s)", timeout=30_000)
+    run(page)
+    result = page.locator("#run")
+    expect(result).to_contain_text("step failed", timeout=LONG)
+    expect(result).to_contain_text("unexpected: the red block is on the blue block")
+    shot(page, "3-stacked")
+    for fix_text in (
+        "add the condition 'zone A is empty'",
+        "add the effect 'zone D is empty'",
+        "add the effect 'zone A is not empty'",
+    ):
+        button = result.get_by_role("button", name=fix_text)
+        button.click()
+        expect(button).to_have_count(0, timeout=30_000)
+    arrange(page, red="D", blue="A")
+    expect(page.locator("#seen")).to_have_text(
+        "the blue block is on zone A; the red block is on zone D", timeout=30_000
+    )
+    plan(page, ("red", "A"))
+    expect(page.locator("#plan")).to_contain_text("No plan", timeout=30_000)
+    page.get_by_role("button", name="Why no plan?").click()
+    expect(page.locator("#plan")).to_contain_text("moveObject needs 'zone A is empty'")
+    shot(page, "3-refused")
+
+    # 4. Generalise the zones with the role switches; the planner swaps the blocks.
+    page.get_by_role("tab", name="Teach").click()
+    page.locator("[data-role=from]").click()
+    expect(card).to_contain_text("zone ?from", timeout=30_000)
+    page.locator("[data-role=to]").click()
+    expect(card).to_contain_text("zone ?to is empty", timeout=30_000)
+    plan(page, ("red", "A"), ("blue", "D"))
+    expect(page.locator("#plan")).to_contain_text("Plan: 3 step(s)", timeout=30_000)
+    shot(page, "4-plan")
+    run(page)
+    expect(page.locator("#progress")).to_contain_text("step 2 of 3", timeout=LONG)
+    shot(page, "4-running")
+    expect(page.locator("#run")).to_contain_text("the goal is reached", timeout=LONG)
+    expect(page.locator("#seen")).to_have_text(
+        "the blue block is on zone D; the red block is on zone A", timeout=30_000
+    )
+    shot(page, "4-swapped")
+
+
+def test_a_block_moved_by_hand_during_a_run_makes_the_robot_replan(taught_page: Page) -> None:
+    page = taught_page
+    arrange(page, red="D", blue="A")
+    expect(page.locator("#seen")).to_have_text(
+        "the blue block is on zone A; the red block is on zone D", timeout=30_000
+    )
+    plan(page, ("red", "A"), ("blue", "D"))
+    expect(page.locator("#plan")).to_contain_text("Plan: 3 step(s)", timeout=30_000)
+    page.get_by_role("tab", name="Run").click()
+    page.get_by_role("button", name="Step").click()
+    expect(page.locator("#progress")).to_contain_text("step 1 of 3 done", timeout=LONG)
+    # The person puts the blue block back on A with the mouse.
+    start = screen_position(page, "block:blue_block")
+    end = world_to_screen(page, (0.62, -0.55, TABLE + BLOCK / 2))
+    drag(page, start, end)
+    expect(page.locator("#seen")).to_contain_text("the blue block is on zone A", timeout=30_000)
+    shot(page, "hand-moved")
+    page.get_by_role("button", name="Run", exact=True).click()
+    expect(page.locator("#run")).to_contain_text("the goal is reached", timeout=LONG)
+    expect(page.locator("#run")).to_contain_text("The scene changed")
+    shot(page, "hand-replanned")
+
+
+def test_reloading_and_a_second_tab_show_the_same_session(
+    taught_page: Page, browser: Browser, taught: Studio
+) -> None:
+    page = taught_page
+    plan(page, ("red", "M"))
+    expect(page.locator("#plan")).to_contain_text("Plan: 1 step(s)", timeout=30_000)
+    step = page.locator("#plan li").inner_text()
+    page.reload()
+    expect(page.locator("#action-card")).to_contain_text("zone ?to is empty", timeout=30_000)
+    page.get_by_role("tab", name="Ask").click()
+    expect(page.locator("#plan li")).to_have_text(step, timeout=30_000)
+    other = browser.new_page()
+    other.goto(taught.url)
+    expect(other.locator("#action-card")).to_contain_text("zone ?to is empty", timeout=30_000)
+    other.get_by_role("tab", name="Log").click()
+    expect(other.locator("#log")).to_contain_text("planned: plan of 1 step(s)")
+    shot(other, "second-tab")
+    other.close()
+
+
+def test_off_loopback_the_token_is_required(browser: Browser, tmp_path: Path) -> None:
+    server = Studio(tmp_path, host="0.0.0.0")
+    try:
+        assert "?token=" in server.url
+        bare = server.url.split("?")[0]
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(bare, timeout=30)
+        assert refused.value.code == 401
+        with pytest.raises(urllib.error.HTTPError):
+            urllib.request.urlopen(bare + "studio/camera.png", timeout=30)
+        page = browser.new_page()
+        page.goto(bare)
+        expect(page.get_by_text("the studio needs its token")).to_be_visible()
+        page.goto(server.url)
+        expect(page.locator("#cup")).to_contain_text("cup at", timeout=30_000)
+        page.goto(bare)  # the cookie is remembered
+        expect(page.locator("#cup")).to_contain_text("cup at", timeout=30_000)
+        page.close()
+    finally:
+        server.close()
