@@ -146,9 +146,9 @@ class Hands:
         time.sleep(0.5)
 
 
-def screen_position(page: Page, name: str) -> tuple[float, float]:
-    """Where an object of the 3D view (by name) is on the screen."""
-    scene_id = page.eval_on_selector(".cell-view", "e => e.id.slice(1)")
+def screen_position(page: Page, name: str, view: str = ".cell-view") -> tuple[float, float]:
+    """Where an object of a 3D view (by name) is on the screen."""
+    scene_id = page.eval_on_selector(view, "e => e.id.slice(1)")
     x, y = page.evaluate(
         """([id, name]) => {
             const c = getElement(id);
@@ -162,8 +162,10 @@ def screen_position(page: Page, name: str) -> tuple[float, float]:
     return float(x), float(y)
 
 
-def world_to_screen(page: Page, point: tuple[float, float, float]) -> tuple[float, float]:
-    scene_id = page.eval_on_selector(".cell-view", "e => e.id.slice(1)")
+def world_to_screen(
+    page: Page, point: tuple[float, float, float], view: str = ".cell-view"
+) -> tuple[float, float]:
+    scene_id = page.eval_on_selector(view, "e => e.id.slice(1)")
     x, y = page.evaluate(
         """([id, p]) => {
             const c = getElement(id);

@@ -17,6 +17,7 @@ import pytest
 from playwright.sync_api import Browser, Page, expect, sync_playwright
 
 from demoplan.cli import main
+from demoplan.scene import load_scene
 from studio_browser import (
     CHROMIUM,
     FLAGS,
@@ -238,6 +239,26 @@ def test_reloading_and_a_second_tab_show_the_same_session(
     expect(other.locator("#log")).to_contain_text("planned: plan of 1 step(s)")
     shot(other, "second-tab")
     other.close()
+
+
+def test_a_goal_set_by_dragging_blocks_in_the_goal_view(taught_page: Page) -> None:
+    page = taught_page
+    page.get_by_role("tab", name="Ask").click()
+    page.get_by_role("button", name="Start from what the robot sees").click()
+    seen = page.locator("#seen").inner_text()
+    arranged = page.locator("#goal-arrangement")
+    for fact in seen.split("; "):
+        expect(arranged).to_contain_text(fact, timeout=30_000)
+    free = next(z for z in load_scene().zones if f"zone {z.name}" not in seen)
+    target = free.name
+    start = screen_position(page, "goal:red_block", view=".goal-view")
+    end = world_to_screen(page, (free.x, free.y, TABLE + BLOCK / 2), view=".goal-view")
+    drag(page, start, end)
+    expect(arranged).to_contain_text(f"the red block is on zone {target}", timeout=30_000)
+    shot(page, "goal-view")
+    page.get_by_role("button", name="Plan for this arrangement").click()
+    expect(page.locator("#plan")).to_contain_text("Plan: 1 step(s)", timeout=30_000)
+    expect(page.locator("#plan li")).to_contain_text(f"the red block is on zone {target}")
 
 
 def test_off_loopback_the_token_is_required(browser: Browser, tmp_path: Path) -> None:

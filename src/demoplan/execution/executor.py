@@ -279,10 +279,10 @@ class Run:
         new = sorted(percept.strangers - self._strangers)
         if new:
             self._strangers |= set(new)
-            zones = ", ".join(f"zone {z}" for z in new)
+            where = ", ".join(z if " " in z else f"zone {z}" for z in new)
             self._notice(
                 Noticed.UNKNOWN_OBJECT,
-                f"Something I do not know stands on {zones}; I keep clear of it.",
+                f"Something I do not know stands on {where}; I keep clear of it.",
             )
         return percept
 

@@ -31,6 +31,10 @@ LOW_BAND = (0.012, 0.035)
 MARGIN = 0.015
 #: Points it takes, on one zone, to say something stands there.
 MIN_STRANGER_POINTS = 25
+#: What `strangers` calls the part of the table between the zones.
+ON_THE_TABLE = "the table"
+#: The table's rim left out of the search: its edge shows at the band's heights from the side.
+TABLE_EDGE = 0.02
 
 
 def frame_fault(frame: Frame) -> str:
@@ -57,11 +61,12 @@ def frame_fault(frame: Frame) -> str:
 
 
 def strangers(frame: Frame, observations: Sequence[Observation], scene: Scene) -> frozenset[str]:
-    """Zones with something standing on them that is no block seen: the points the frame shows
-    just above the zone's surface, away from every block seen there."""
+    """Zones with something standing on them that is no block seen — the points the frame shows
+    just above the zone's surface, away from every block seen there — and `ON_THE_TABLE` when
+    such a thing stands elsewhere on the table."""
     import cv2  # on first use: code that reads only percepts need not load it
 
-    box = _zones_in_view(frame, scene)
+    box = _table_in_view(frame, scene)
     if box is None:
         return frozenset()
     top, bottom, left, right = box
@@ -87,20 +92,29 @@ def strangers(frame: Frame, observations: Sequence[Observation], scene: Scene) -
         )
         points, height = points[~inside], height[~inside]
     found = set()
+    elsewhere = np.ones(len(points), dtype=bool)
     for zone in scene.zones:
         half = zone.size / 2
         on = (np.abs(points[:, 0] - zone.x) <= half) & (np.abs(points[:, 1] - zone.y) <= half)
+        elsewhere &= ~on
         if int(on.sum()) >= MIN_STRANGER_POINTS:
             found.add(zone.name)
+    (cx, cy), (hx, hy) = scene.table.center, scene.table.half_size
+    inside = (np.abs(points[:, 0] - cx) < hx - TABLE_EDGE) & (
+        np.abs(points[:, 1] - cy) < hy - TABLE_EDGE
+    )
+    if int((elsewhere & inside).sum()) >= MIN_STRANGER_POINTS:
+        found.add(ON_THE_TABLE)
     return frozenset(found)
 
 
-def _zones_in_view(frame: Frame, scene: Scene) -> tuple[int, int, int, int] | None:
-    """The image rectangle (rows, columns) the zones' squares project into, a little grown."""
+def _table_in_view(frame: Frame, scene: Scene) -> tuple[int, int, int, int] | None:
+    """The image rectangle (rows, columns) the table top projects into, a little grown: a thing
+    pushed off the zones still stands on it."""
+    (cx, cy), (hx, hy) = scene.table.center, scene.table.half_size
     corners = np.array(
         [
-            (z.x + dx * z.size / 2, z.y + dy * z.size / 2, scene.table.height + h)
-            for z in scene.zones
+            (cx + dx * (hx - TABLE_EDGE), cy + dy * (hy - TABLE_EDGE), scene.table.height + h)
             for dx in (-1, 1)
             for dy in (-1, 1)
             for h in (0.0, LOW_BAND[1])

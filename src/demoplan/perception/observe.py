@@ -118,7 +118,7 @@ def to_percept(
     strangers = strangers | _unknown_supports(observations, scene, percept)
     if not strangers:
         return percept
-    occupied = {Atom("empty", (z,)) for z in strangers}
+    occupied = {Atom("empty", (z,)) for z in strangers}  # "the table" is no zone: no atom
     return replace(
         percept,
         state=percept.state - occupied,

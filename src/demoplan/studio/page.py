@@ -11,7 +11,7 @@ import asyncio
 import json
 import math
 import time
-from collections.abc import Awaitable, Callable, Sequence
+from collections.abc import Awaitable, Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,12 +24,16 @@ from demoplan.induction.action import Generalise, Specialise
 from demoplan.induction.evidence import Support
 from demoplan.scene.model import COLOURS, Block
 from demoplan.studio.arm import Arm
+from demoplan.studio.arrangement import Arrangement
 from demoplan.studio.session import StudioSession
 from demoplan.workbench import ActionView, Event, EventKind, Fix, Workbench
 
 #: How far (m) one key press or pad button moves the cup's target; Shift moves a quarter of it.
 STEP = 0.01
 BLOCK_PREFIX = "block:"
+GOAL_PREFIX = "goal:"
+#: How near (m) a zone's centre a block must be let go to land on it: a person aims at the zone.
+SNAP = 0.08
 TARGET = "cup target"
 SUPPORT_WORDS = {Support.ALL: "every", Support.SOME: "some", Support.NONE: "none"}
 
@@ -223,10 +227,10 @@ class StudioPage:
 
     def _dropped_at(self, x: float, y: float) -> tuple[float, float]:
         """Where a block dropped by hand comes down: on the zone the hand let go over (within
-        8 cm of its centre: a person aims at the zone), else where it was let go."""
+        `SNAP` of its centre), else where it was let go."""
         zones = self.session.scene.zones
         nearest = min(zones, key=lambda z: math.hypot(z.x - x, z.y - y), default=None)
-        if nearest is not None and math.hypot(nearest.x - x, nearest.y - y) < 0.08:
+        if nearest is not None and math.hypot(nearest.x - x, nearest.y - y) < SNAP:
             return nearest.x, nearest.y
         return x, y
 
@@ -442,9 +446,11 @@ class StudioPage:
 
     def _ask_panel(self) -> None:
         scene = self.session.scene
-        self.goal_box = ui.column().classes("w-full gap-1").props("id=goal-rows")
         self._blocks = [b.name for b in scene.blocks] or [f"{c}_block" for c in COLOURS]
         self._supports = [z.name for z in scene.zones]
+        self._goal_view()
+        ui.label("…or pick the facts:").classes("text-sm")
+        self.goal_box = ui.column().classes("w-full gap-1").props("id=goal-rows")
         with ui.row().classes("gap-1"):
             ui.button("+ fact", on_click=self._add_goal_row).props("dense flat")
         self._add_goal_row()
@@ -452,9 +458,121 @@ class StudioPage:
             "w-full"
         )
         with ui.row().classes("gap-2"):
-            ui.button("Plan", on_click=self._plan).props("id=plan-button color=primary")
+            ui.button("Plan", on_click=lambda: self._plan()).props(
+                "id=plan-button color=primary"
+            ).mark("plan")
             ui.button("Why no plan?", on_click=self._why)
         self.plan_box = ui.column().classes("w-full gap-1").props("id=plan")
+
+    def _goal_view(self) -> None:
+        """The table seen from above, with the blocks to drag where they should end up."""
+        ui.label("Drag the blocks to where they should end up:").classes("text-sm")
+        table = self.session.scene.table
+        (cx, cy), (hx, hy) = table.center, table.half_size
+        self.goal_scene = ui.scene(
+            width=440, height=260, grid=False, on_drag_end=self._on_goal_drag,
+            background_color="#eef1f5",
+        ).classes("goal-view")  # fmt: skip
+        self.arrangement = Arrangement()
+        with self.goal_scene:
+            self.goal_scene.box(2 * hx, 2 * hy, 0.04).material("#f4f1ea").move(
+                cx, cy, table.height - 0.02
+            )
+            for zone in self.session.scene.zones:
+                self.goal_scene.box(zone.size, zone.size, 0.002).material("#9aa5b1").move(
+                    zone.x, zone.y, table.height + 0.001
+                )
+                self.goal_scene.text(zone.name, "font-size: 16px; font-weight: bold").move(
+                    zone.x + zone.size / 2 + 0.02, zone.y, table.height + 0.01
+                )
+            self.goal_blocks: dict[str, Any] = {}
+            for name in self._blocks:
+                size = self._block_size(name)
+                rgb = COLOURS[name.removesuffix("_block")]
+                box = self.goal_scene.box(size, size, size).material(hex_colour(rgb))
+                self.goal_blocks[name] = box.draggable().with_name(GOAL_PREFIX + name)
+        # Close enough that the zones and the row of unplaced blocks fill the view.
+        zones = self.session.scene.zones
+        low_x = min((z.x - z.size / 2 for z in zones), default=cx)
+        tray_x = self._tray_x()
+        ys = [z.y for z in zones] or [cy]
+        look_x, look_y = (low_x + tray_x) / 2, (min(ys) + max(ys)) / 2
+        # fov 75° and the view's 440×260: 1.53 m seen up the screen, 2.6 m across, a metre away.
+        seen = 1.1 * max((tray_x - low_x + 0.15) / 1.53, (max(ys) - min(ys) + 0.25) / 2.6)
+        self.goal_scene.move_camera(
+            x=look_x + 0.32 * seen, y=look_y, z=table.height + 0.95 * seen,
+            look_at_x=look_x, look_at_y=look_y, look_at_z=table.height, duration=0,
+        )  # fmt: skip
+        self.arrangement_text = ui.label("").classes("text-sm").props("id=goal-arrangement")
+        with ui.row().classes("gap-2"):
+            ui.button("Plan for this arrangement", on_click=self._plan_arrangement).props(
+                "dense color=primary"
+            )
+            ui.button(
+                "Start from what the robot sees",
+                on_click=lambda: self._spawn(self._arrangement_from_cell()),
+            ).props("dense flat")
+        self._show_arrangement()
+
+    def _tray_x(self) -> float:
+        """Where the goal view keeps blocks not placed: a row just in front of the zones."""
+        zones = self.session.scene.zones
+        return (
+            max((z.x + z.size / 2 for z in zones), default=self.session.scene.table.center[0]) + 0.1
+        )
+
+    def _block_size(self, name: str) -> float:
+        blocks = self.session.scene.blocks
+        return next((b.size for b in blocks if b.name == name), Block("red").size)
+
+    def _show_arrangement(self) -> None:
+        scene = self.session.scene
+        zones = {z.name: z for z in scene.zones}
+        placed = self.arrangement.heights(zones)
+        table = scene.table
+        ys = [z.y for z in zones.values()] or [table.center[1]]
+        middle, count = (min(ys) + max(ys)) / 2, len(self.goal_blocks)
+        for i, (name, box) in enumerate(self.goal_blocks.items()):
+            size = self._block_size(name)
+            if name in placed:
+                zone, level = placed[name]
+                z = zones[zone]
+                box.move(z.x, z.y, table.height + size / 2 + level * size)
+            else:  # in a row in front of the zones: not part of the goal
+                y = middle + (i - (count - 1) / 2) * 0.08
+                box.move(self._tray_x(), y, table.height + size / 2)
+        said = self.arrangement.sentences(scene)
+        self.arrangement_text.set_text(
+            "Goal: " + " and ".join(said) if said else "No block on the table yet."
+        )
+
+    async def _on_goal_drag(self, event: SceneDragEventArguments) -> None:
+        name = (event.object_name or "").removeprefix(GOAL_PREFIX)
+        if name not in self.goal_blocks:
+            return
+        camera = await self.goal_scene.get_camera()
+        x, y = self._on_table(camera, (event.x, event.y, event.z))
+        zones = self.session.scene.zones
+        nearest = min(zones, key=lambda z: math.hypot(z.x - x, z.y - y), default=None)
+        near = nearest is not None and math.hypot(nearest.x - x, nearest.y - y) < SNAP
+        self.arrangement = self.arrangement.drop(name, nearest.name if near and nearest else None)
+        self._show_arrangement()
+
+    async def _arrangement_from_cell(self) -> None:
+        def seen(bench: Workbench) -> frozenset[Any]:
+            percept = bench.session.percept or bench.perceive()
+            return percept.state
+
+        state = await self.session.call(seen)
+        self.arrangement = Arrangement.from_state(state, self.goal_blocks)
+        self._show_arrangement()
+
+    def _plan_arrangement(self) -> None:
+        goal = self.arrangement.goal()
+        if not goal:
+            ui.notify("Put at least one block on a zone first.", type="warning")
+            return
+        self._plan(goal)
 
     def _add_goal_row(self) -> None:
         with self.goal_box, ui.row().classes("items-center gap-1 no-wrap"):
@@ -473,8 +591,8 @@ class StudioPage:
         facts = [f"the {b.value.replace('_', ' ')} is on zone {w.value}" for b, w in self.goal_rows]
         return " and ".join(facts)
 
-    def _plan(self) -> None:
-        goal = self._goal()
+    def _plan(self, arranged: Mapping[str, str] | None = None) -> None:
+        goal: str | Mapping[str, str] = self._goal() if arranged is None else arranged
 
         async def plan() -> None:
             def ask(bench: Workbench) -> Any:
@@ -522,7 +640,8 @@ class StudioPage:
                     ui.label(f"Plan: {len(shown['steps'])} step(s), validated against the model")
                     with ui.element("ol").classes("step-list list-decimal pl-6"):
                         for step in shown["steps"]:
-                            ui.html(f"<li>{_escape(step)}</li>")
+                            with ui.element("li"):
+                                ui.label(step)
                 else:
                     ui.label(f"No plan ({shown['outcome']}).").classes("text-red-700")
             for line in shown.get("why", []):
@@ -614,7 +733,7 @@ class StudioPage:
         self.log = ui.log(max_lines=500).classes("w-full h-96 text-xs").props("id=log")
 
     def _export_log(self) -> None:
-        data = json.dumps(self.session.log_json(), indent=2)
+        data = json.dumps(self.session.log_json(), indent=2).encode()
         ui.download.content(data, "demoplan-session.json", "application/json")
 
     def _pddl_panel(self) -> None:
@@ -632,7 +751,7 @@ class StudioPage:
     def _export_pddl(self) -> None:
         async def export() -> None:
             text = await self.session.call(lambda bench: bench.domain_pddl())
-            ui.download.content(text, "domain.pddl", "text/plain")
+            ui.download.content(text.encode(), "domain.pddl", "text/plain")
 
         self._spawn(export())
 
@@ -704,7 +823,3 @@ def _rotation(quaternion: Sequence[float]) -> list[list[float]]:
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
     ]
-
-
-def _escape(text: str) -> str:
-    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")

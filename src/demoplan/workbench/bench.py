@@ -175,7 +175,7 @@ class Workbench:
         if percept.unseen and not percept.fault:
             text += f"; cannot see {', '.join(sorted(percept.unseen))}"
         if percept.strangers:
-            zones = ", ".join(f"zone {z}" for z in sorted(percept.strangers))
+            zones = ", ".join(z if " " in z else f"zone {z}" for z in sorted(percept.strangers))
             text += f"; something unknown stands on {zones}"
         objects = scene_objects(self.scene)
         self.emit(
