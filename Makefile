@@ -1,7 +1,7 @@
 # Tasks (each installs what it needs first):
 #   make run     the main job: the paper's study, end to end in the simulated work cell
 #   make test    lint, type-check and the test suite
-#   make bench   the benchmarks, results to docs/benchmarks.md (reading, learning and fuzzing too)
+#   make bench   the benchmarks, results to docs/benchmarks.md (reading, learning, fuzzing, studio)
 #   make fmt     format the code
 PYTHON ?= python3
 VENV := .venv
@@ -51,12 +51,13 @@ test: lint browser
 	@$(BIN)/pytest -q; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "pytest collected no tests"; exit 1; fi; exit $$rc
 
-bench: $(STAMP)
+bench: $(STAMP) browser
 	$(BIN)/python benchmarks/planning.py
 	$(BIN)/python benchmarks/perception.py
 	$(BIN)/python benchmarks/execution.py
 	$(BIN)/python benchmarks/learning.py
 	$(BIN)/python benchmarks/fuzz.py
+	$(BIN)/python benchmarks/studio.py
 
 fmt: $(STAMP)
 	$(BIN)/ruff check --fix src tests benchmarks

@@ -15,6 +15,8 @@ from typing import Any
 
 from playwright.sync_api import Page, expect
 
+from demoplan.cli import main
+
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = [
     "--headless",
@@ -76,6 +78,18 @@ class Studio:
         except subprocess.TimeoutExpired:
             self.process.kill()
             self.process.wait(10)
+
+
+def teach_final_move(library: Path) -> Path:
+    """The paper's final moveObject (any block, any zones, the target zone empty) in `library`,
+    taught on the command line."""
+    flags = ["--library", str(library)]
+    assert main(["teach", "moveObject", "--block", "red_block", "--to", "A", *flags]) == 0
+    edits = ["--generalise", "obj", "--generalise", "from", "--generalise", "to",
+             "--add", "zone ?to is empty", "--add-effect", "zone ?from is empty",
+             "--add-effect", "zone ?to is not empty"]  # fmt: skip
+    assert main(["actions", "edit", "moveObject", *edits, *flags]) == 0
+    return library
 
 
 def shot(page: Page, name: str) -> Path:

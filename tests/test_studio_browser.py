@@ -8,6 +8,7 @@ are saved (build/artifacts, or $DEMOPLAN_ARTIFACTS).
 from __future__ import annotations
 
 import re
+import time
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
@@ -16,7 +17,6 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import Browser, Page, expect, sync_playwright
 
-from demoplan.cli import main
 from demoplan.scene import load_scene
 from studio_browser import (
     CHROMIUM,
@@ -28,6 +28,7 @@ from studio_browser import (
     drag,
     screen_position,
     shot,
+    teach_final_move,
     world_to_screen,
 )
 
@@ -48,13 +49,7 @@ def studio(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Studio]:
 def taught(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Studio]:
     """A studio whose library already holds the paper's final moveObject, taught on the command
     line, so the tests of it do not depend on the scenarios' test."""
-    library = tmp_path_factory.mktemp("taught")
-    flags = ["--library", str(library)]
-    assert main(["teach", "moveObject", "--block", "red_block", "--to", "A", *flags]) == 0
-    edits = ["--generalise", "obj", "--generalise", "from", "--generalise", "to",
-             "--add", "zone ?to is empty", "--add-effect", "zone ?from is empty",
-             "--add-effect", "zone ?to is not empty"]  # fmt: skip
-    assert main(["actions", "edit", "moveObject", *edits, *flags]) == 0
+    library = teach_final_move(tmp_path_factory.mktemp("taught"))
     server = Studio(library)
     yield server
     server.close()
@@ -94,6 +89,7 @@ def plan(page: Page, *facts: tuple[str, str]) -> None:
     """Ask for a goal with the menus ("the [block] is on zone [Z]"), then Plan."""
     page.get_by_role("tab", name="Ask").click()
     rows = page.locator("#goal-rows .q-select")
+    expect(rows.first).to_be_visible()
     while rows.count() < 2 * len(facts):
         page.get_by_role("button", name="+ fact").click()
     for i, (block, zone) in enumerate(facts):
@@ -160,6 +156,8 @@ def test_a_new_user_does_the_papers_four_scenarios(page: Page) -> None:
     result = page.locator("#run")
     expect(result).to_contain_text("step failed", timeout=LONG)
     expect(result).to_contain_text("unexpected: the red block is on the blue block")
+    expect(page.locator("#steps")).to_contain_text("1. moveObject")
+    expect(page.locator("#steps")).to_contain_text("not as expected")
     shot(page, "3-stacked")
     for fix_text in (
         "add the condition 'zone A is empty'",
@@ -195,6 +193,15 @@ def test_a_new_user_does_the_papers_four_scenarios(page: Page) -> None:
     expect(page.locator("#seen")).to_have_text(
         "the blue block is on zone D; the red block is on zone A", timeout=30_000
     )
+    steps = page.locator("#steps .q-expansion-item")
+    expect(steps).to_have_count(3)
+    for i in range(3):
+        expect(steps.nth(i)).to_contain_text(f"{i + 1}. moveObject")
+        expect(steps.nth(i)).to_contain_text("as expected")
+        expect(steps.nth(i)).not_to_contain_text("not as expected")
+    steps.nth(2).get_by_text("3. moveObject").click()  # opened: expected beside observed
+    expect(steps.nth(2)).to_contain_text("Observed")
+    expect(steps.nth(2)).to_contain_text("the red block is on zone A")
     shot(page, "4-swapped")
 
 
@@ -259,6 +266,22 @@ def test_a_goal_set_by_dragging_blocks_in_the_goal_view(taught_page: Page) -> No
     page.get_by_role("button", name="Plan for this arrangement").click()
     expect(page.locator("#plan")).to_contain_text("Plan: 1 step(s)", timeout=30_000)
     expect(page.locator("#plan li")).to_contain_text(f"the red block is on zone {target}")
+
+
+def test_dragging_the_cups_target_moves_the_arm(taught_page: Page) -> None:
+    page = taught_page
+    hands = Hands(page)
+    before = hands.cup()
+    start = screen_position(page, "cup target")
+    drag(page, start, world_to_screen(page, (0.55, -0.45, 1.0)))
+    deadline = time.monotonic() + 40
+    while time.monotonic() < deadline and abs(hands.cup()[1] - before[1]) < 0.2:
+        time.sleep(0.2)
+    after = hands.cup()
+    assert after[1] - before[1] > 0.2, (before, after)  # towards the table, as dragged
+    shot(page, "target-dragged")
+    page.get_by_role("button", name="Park").click()
+    expect(page.locator("#status")).to_have_text("ready", timeout=60_000)
 
 
 def test_off_loopback_the_token_is_required(browser: Browser, tmp_path: Path) -> None:

@@ -99,6 +99,19 @@ async def test_a_goal_in_words_is_planned_and_a_refusal_explained(user: User) ->
     await user.should_see("any block", retries=100)  # the fix offered: generalise the block
 
 
+async def test_facts_picked_from_the_menus_are_added_and_removed(user: User) -> None:
+    await user.should_see("Needs", retries=50)
+    user.find("+ fact").click()
+    await user.should_see(marker="remove-fact")
+    assert len(user.find(marker="remove-fact").elements) == 2
+    user.find(marker="remove-fact").click()  # every row's button: one row always stays
+    assert len(user.find(marker="remove-fact").elements) == 1
+    user.find("…or say it").clear()
+    user.find(marker="plan").click()
+    # The row as it starts: the first block on the first zone.
+    await user.should_see("Goal: the red block is on zone A", retries=100)
+
+
 async def test_the_goal_view_starts_from_what_the_robot_sees(user: User) -> None:
     await user.should_see("No block on the table yet.", retries=50)
     user.find("Start from what the robot sees").click()

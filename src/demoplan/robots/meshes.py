@@ -1,7 +1,8 @@
 """The robot's visual meshes, simplified for a web page that renders on the CPU.
 
 The Baxter model's meshes have about 330 000 triangles; a browser drawing with software WebGL
-takes about a millisecond per thousand of them per frame. Vertex clustering (snap the vertices
+pays for every one of them every frame (measured in headless Chromium at 720×460: the arm at
+18 000 triangles took 30 ms a frame, at 6 000 17 ms, the table and blocks alone 4 ms). Vertex clustering (snap the vertices
 to a grid, merge each cell's vertices into their mean, drop the triangles that collapse) keeps
 the silhouette of each link at a fraction of that; the grid is chosen per link to meet a
 triangle budget. Links that never move (the torso, the head, the tucked left arm) are merged
@@ -81,7 +82,7 @@ def simplify(vertices: np.ndarray, faces: np.ndarray, budget: int) -> tuple[np.n
     return best
 
 
-def robot_meshes(model: Any, data: Any, budget: int = 18_000) -> list[BodyMesh]:
+def robot_meshes(model: Any, data: Any, budget: int = 6_000) -> list[BodyMesh]:
     """The visual meshes of the model's robot: one per moving link, one for the rest (posed as
     in `data`: the left arm tucked), within `budget` triangles in all (shared in proportion to
     each part's size)."""

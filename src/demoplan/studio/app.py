@@ -18,7 +18,7 @@ from demoplan.studio.session import StudioSession
 
 MANIFEST = "meshes.json"
 #: Changes when the way the meshes are made changes, so that old ones are made again.
-MESH_VERSION = 2
+MESH_VERSION = 3
 
 
 def arm_parts(session: StudioSession, folder: Path) -> list[dict[str, Any]]:

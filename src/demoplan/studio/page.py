@@ -42,6 +42,36 @@ def hex_colour(rgb: Sequence[float]) -> str:
     return "#" + "".join(f"{max(0, min(255, round(c * 255))):02x}" for c in rgb[:3])
 
 
+class RenderRate:
+    """A 3D view's frame-rate cap. Software WebGL draws every frame on the CPU, and three.js
+    draws continuously: fast while something moves or a person handles the view, slow when
+    nothing does, so a still page leaves the machine to the simulation."""
+
+    #: three.js waits 1/fps between frames, then for the screen: a cap of 60 draws about 30
+    #: frames a second here, one of 4 about 4.
+    STILL, MOVING = 4, 60
+    #: How long (s) the view stays fast after the last movement.
+    HOLD = 1.0
+
+    def __init__(self, view: Any) -> None:
+        self.view = view
+        self.until = 0.0
+        view.props["fps"] = self.STILL
+        # A person turning, zooming or dragging in the view: draw fast while the button is held.
+        view.on("pointerdown", self.moving)
+        view.on("wheel", self.moving, throttle=0.3)
+        view.on("pointermove", self.moving, throttle=0.3, js_handler="(e) => e.buttons && emit()")
+
+    def moving(self) -> None:
+        self.until = time.monotonic() + self.HOLD
+        if self.view.props["fps"] != self.MOVING:
+            self.view.props["fps"] = self.MOVING
+
+    def tick(self) -> None:
+        if time.monotonic() > self.until and self.view.props["fps"] != self.STILL:
+            self.view.props["fps"] = self.STILL
+
+
 class StudioPage:
     """One browser tab's view of the shared session."""
 
@@ -50,6 +80,8 @@ class StudioPage:
         self.arm_parts = arm_parts
         self.action_name = "moveObject"
         self.seen_version = -1
+        #: What the browser's view was last sent, per block, "arm" and "target".
+        self.sent: dict[str, Any] = {}
         self.started_at: float | None = None
         self.goal_rows: list[tuple[Any, Any]] = []
 
@@ -135,8 +167,8 @@ class StudioPage:
             grid=False,
             on_drag_end=self._on_drag,
             background_color="#dde3ea",
-            fps=30,
         ).classes("cell-view")
+        self.view_rate = RenderRate(self.view)
         with self.view:
             (cx, cy), (hx, hy) = table.center, table.half_size
             self.view.box(2 * hx, 2 * hy, 0.04).material("#f4f1ea").move(
@@ -174,25 +206,41 @@ class StudioPage:
         )
         # The browser's scene starts empty whenever it (re)connects; the arm's poses are sent
         # by the view's own calls, which it does not replay: send them again.
-        self.view.on("init", lambda: setattr(self, "seen_version", -1))
+        self.view.on("init", self._resend)
+
+    def _resend(self) -> None:
+        self.seen_version = -1
+        self.sent.clear()
 
     def _refresh_view(self) -> None:
         shot = self.session.snapshot
         if shot is None or shot.version == self.seen_version:
+            self.view_rate.tick()
             return  # nothing moved: nothing sent, nothing to draw anew
         self.seen_version = shot.version
+        self.view_rate.moving()
         shown = {b.name for b in self.session.world_scene().blocks}
+        # Only what moved is sent: a still block costs nothing while the arm moves.
         for name, box in self.blocks.items():
-            if name in shot.blocks and name in shown:
-                (x, y, z), quaternion = shot.blocks[name]
-                box.move(x, y, z).rotate_R(_rotation(quaternion))
-                box.visible(True)
-            else:
+            pose = _rounded(shot.blocks[name]) if name in shot.blocks and name in shown else None
+            if pose == self.sent.get(name, ()):
+                continue
+            self.sent[name] = pose
+            if pose is None:
                 box.visible(False)
-        self.arm.set_poses(shot.arm[:-1])
-        cup = shot.arm[-1]
-        self.cup.move(cup[0], cup[1], cup[2]).rotate_R(_rotation(cup[3:]))
-        self.target.move(*shot.cup_target)
+            else:
+                (x, y, z), quaternion = pose
+                box.move(x, y, z).rotate_R(_rotation(quaternion)).visible(True)
+        arm = _rounded(shot.arm)
+        if arm != self.sent.get("arm"):
+            self.sent["arm"] = arm
+            self.arm.set_poses(shot.arm[:-1])
+            cup = shot.arm[-1]
+            self.cup.move(cup[0], cup[1], cup[2]).rotate_R(_rotation(cup[3:]))
+        target = _rounded(shot.cup_target)
+        if target != self.sent.get("target"):
+            self.sent["target"] = target
+            self.target.move(*shot.cup_target)
         x, y, z = shot.cup
         held = f", holding the {shot.held.replace('_', ' ')}" if shot.held else ""
         self.cup_label.set_text(f"cup at {x:.3f} {y:.3f} {z:.3f}{held}")
@@ -257,8 +305,12 @@ class StudioPage:
             self.name_input = (
                 ui.input("Action name", value=self.action_name).props("dense").classes("w-40")
             )
-            self.record_button = ui.button("Record", on_click=self._record).props("color=red")
-            self.stop_record_button = ui.button("Stop", on_click=self._stop_recording)
+            self.record_button = ui.button("Record", on_click=self._record).props(
+                "color=red id=record-button"
+            )
+            self.stop_record_button = ui.button("Stop", on_click=self._stop_recording).props(
+                "id=stop-recording"
+            )
             self.stop_record_button.disable()
             ui.label("keys: arrows, PageUp/PageDown, space for suction").classes("text-xs")
 
@@ -341,20 +393,30 @@ class StudioPage:
             self.action_name = event.value
             self._spawn(self._show_actions())
 
-    async def _show_actions(self) -> None:
-        names: list[str] = await self.session.call(lambda bench: sorted(bench.actions))
+    async def _show_actions(
+        self, first: Callable[[Workbench], Any] | None = None, busy: str = ""
+    ) -> None:
+        """The card of the chosen action, after `first` (an edit) if given: one trip to the
+        simulation thread for both, so an edit shows at once."""
+        wanted = self.action_name
+
+        def read(bench: Workbench) -> tuple[list[str], ActionView | None]:
+            if first is not None:
+                first(bench)
+            names = sorted(bench.actions)
+            chosen = wanted if wanted in names else (names[0] if names else None)
+            return names, bench.view(chosen) if chosen is not None else None
+
+        names, view = await self.session.call(read, busy)
         self.action_select.set_options(names)
-        if names and self.action_name not in names:
-            self.action_name = names[0]
         self.card.clear()
-        if not names:
+        if view is None:
             with self.card:
                 ui.label("No action yet: press Record, move a block with the arm, press Stop.")
             return
+        self.action_name = view.name
         if self.action_select.value != self.action_name:
             self.action_select.set_value(self.action_name)
-        name = self.action_name
-        view: ActionView = await self.session.call(lambda bench: bench.view(name))
         self._render_card(view)
 
     def _render_card(self, view: ActionView) -> None:
@@ -436,11 +498,7 @@ class StudioPage:
         return lambda: self._change(operation)
 
     def _change(self, operation: Callable[[Workbench], Any]) -> None:
-        async def change() -> None:
-            await self.session.call(operation, "changing the action")
-            await self._show_actions()
-
-        self._spawn(change())
+        self._spawn(self._show_actions(operation, "changing the action"))
 
     # -- ask: goals, plans, why ---------------------------------------------------------------
 
@@ -473,6 +531,8 @@ class StudioPage:
             width=440, height=260, grid=False, on_drag_end=self._on_goal_drag,
             background_color="#eef1f5",
         ).classes("goal-view")  # fmt: skip
+        self.goal_rate = RenderRate(self.goal_scene)
+        ui.timer(0.5, self.goal_rate.tick)
         self.arrangement = Arrangement()
         with self.goal_scene:
             self.goal_scene.box(2 * hx, 2 * hy, 0.04).material("#f4f1ea").move(
@@ -541,6 +601,7 @@ class StudioPage:
             else:  # in a row in front of the zones: not part of the goal
                 y = middle + (i - (count - 1) / 2) * 0.08
                 box.move(self._tray_x(), y, table.height + size / 2)
+        self.goal_rate.moving()
         said = self.arrangement.sentences(scene)
         self.arrangement_text.set_text(
             "Goal: " + " and ".join(said) if said else "No block on the table yet."
@@ -575,14 +636,23 @@ class StudioPage:
         self._plan(goal)
 
     def _add_goal_row(self) -> None:
-        with self.goal_box, ui.row().classes("items-center gap-1 no-wrap"):
+        with self.goal_box, ui.row().classes("items-center gap-1 no-wrap") as row:
             ui.label("the")
             block = ui.select(
                 {b: b.replace("_", " ") for b in self._blocks}, value=self._blocks[0]
             ).props("dense")
             ui.label("is on zone")
             where = ui.select(self._supports, value=self._supports[0]).props("dense")
-        self.goal_rows.append((block, where))
+            fact = (block, where)
+            ui.button(icon="close", on_click=lambda: self._remove_goal_row(row, fact)).props(
+                "dense flat round size=sm aria-label='remove this fact'"
+            ).mark("remove-fact")
+        self.goal_rows.append(fact)
+
+    def _remove_goal_row(self, row: Any, fact: tuple[Any, Any]) -> None:
+        if len(self.goal_rows) > 1:  # one row always stays, to start from
+            self.goal_rows.remove(fact)
+            row.delete()
 
     def _goal(self) -> str:
         text = (self.goal_text.value or "").strip()
@@ -677,7 +747,38 @@ class StudioPage:
             ui.button("Run", on_click=self._run_all).props("color=primary id=run-button")
             ui.button("Stop", on_click=self._stop_run).props("color=red")
         self.progress = ui.label("").props("id=progress")
+        self.steps_box = ui.column().classes("w-full gap-0").props("id=steps")
         self.run_box = ui.column().classes("w-full gap-1").props("id=run")
+        history = self.session.history
+        started = max(
+            (i for i, e in enumerate(history) if e.kind is EventKind.RUN_STARTED), default=None
+        )
+        if started is not None:  # a tab opened during or after a run shows its steps
+            for event in history[started:]:
+                if event.kind is EventKind.STEP_DONE:
+                    self._show_step(event)
+
+    def _show_step(self, event: Event) -> None:
+        """A step done: what the model expected and what the camera then saw, side by side."""
+        data = event.data
+        expected, observed = data["expected"], data["observed"]
+        verdict = "as expected" if data["ok"] else "not as expected"
+        with (
+            self.steps_box,
+            ui.expansion(f"{data['index']}. {data['step']} — {verdict}").classes(
+                "w-full text-sm" + ("" if data["ok"] else " text-red-700")
+            ),
+            ui.row().classes("w-full no-wrap items-start gap-4 text-xs"),
+        ):
+            for title, facts, other in (
+                ("Expected", expected, observed),
+                ("Observed", observed, expected),
+            ):
+                with ui.column().classes("gap-0"):
+                    ui.label(title).classes("font-bold")
+                    for fact in facts:
+                        # A fact on one side only is what differs: shown in bold.
+                        ui.label(fact).classes("" if fact in other else "font-bold")
 
     def _step(self) -> None:
         async def step() -> None:
@@ -766,7 +867,13 @@ class StudioPage:
             self.progress.set_text(
                 f"step {event.data['index']} of {event.data['total']} {done}: {event.data['step']}"
             )
-        elif event.kind is EventKind.RUN_STARTED or event.kind is EventKind.RUN_FINISHED:
+            self._show_step(event)
+        elif event.kind is EventKind.STEP_STARTED:
+            self.progress.set_text(f"step {event.data['index']} of {event.data['total']}…")
+        elif event.kind is EventKind.RUN_STARTED:
+            self.steps_box.clear()
+            self.progress.set_text(event.text)
+        elif event.kind is EventKind.RUN_FINISHED:
             self.progress.set_text(event.text)
         elif event.kind in (
             EventKind.ACTION_LEARNED,
@@ -814,6 +921,13 @@ class StudioPage:
                 ui.notify(str(exc), type="warning", multi_line=True)
 
         asyncio.get_event_loop().create_task(guarded())
+
+
+def _rounded(value: Any) -> Any:
+    """A pose (nested numbers) to a tenth of a millimetre, to tell a move from noise."""
+    if isinstance(value, (int, float, np.floating)):
+        return round(float(value), 4)
+    return tuple(_rounded(v) for v in value)
 
 
 def _rotation(quaternion: Sequence[float]) -> list[list[float]]:

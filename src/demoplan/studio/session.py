@@ -237,12 +237,12 @@ class StudioSession:
 
     def _take_picture(self, force: bool = False) -> None:
         """The camera's view for the page, when the cell changed (at most every
-        `camera_every` s while the arm moves)."""
+        `camera_every` s while the arm moves, unless `force`)."""
         now = time.perf_counter()
         if self.snapshot is None or (not force and now - self._last_picture < self.camera_every):
             return
-        if not force and self.camera_version and self._pictured == self.snapshot.version:
-            return
+        if self.camera_version and self._pictured == self.snapshot.version:
+            return  # nothing moved since: the picture would be the same
         import cv2
 
         from demoplan.execution.cell import label_zones
