@@ -763,9 +763,10 @@ class StudioPage:
         data = event.data
         expected, observed = data["expected"], data["observed"]
         verdict = "as expected" if data["ok"] else "not as expected"
+        said = data.get("said", data["step"])
         with (
             self.steps_box,
-            ui.expansion(f"{data['index']}. {data['step']} — {verdict}").classes(
+            ui.expansion(f"{data['index']}. {said} — {verdict}").classes(
                 "w-full text-sm" + ("" if data["ok"] else " text-red-700")
             ),
             ui.row().classes("w-full no-wrap items-start gap-4 text-xs"),
@@ -865,7 +866,8 @@ class StudioPage:
         elif event.kind is EventKind.STEP_DONE:
             done = "done" if event.data["ok"] else "did not do what the model predicted"
             self.progress.set_text(
-                f"step {event.data['index']} of {event.data['total']} {done}: {event.data['step']}"
+                f"step {event.data['index']} of {event.data['total']} {done}: "
+                + event.data.get("said", event.data["step"])
             )
             self._show_step(event)
         elif event.kind is EventKind.STEP_STARTED:

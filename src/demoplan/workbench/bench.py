@@ -663,6 +663,7 @@ class Workbench:
             EventKind.STEP_DONE,
             f"step {run.index} of {total}: {record.text} " + ("done" if ok else "did not work"),
             step=record.text,
+            said=self.step_sentence(run.task, record.step),
             index=run.index,
             total=total,
             expected=[sentence(a, objects, vocab) for a in sorted(record.predicted)],
