@@ -161,18 +161,24 @@ class Hands:
 
 
 def screen_position(page: Page, name: str, view: str = ".cell-view") -> tuple[float, float]:
-    """Where an object of a 3D view (by name) is on the screen."""
+    """Where an object of a 3D view (by name) is on the screen, once the view has placed it
+    there: a freshly loaded view holds its objects at the origin until their poses arrive."""
     scene_id = page.eval_on_selector(view, "e => e.id.slice(1)")
-    x, y = page.evaluate(
+    handle = page.wait_for_function(
         """([id, name]) => {
             const c = getElement(id);
             const o = [...c.objects.values()].find(o => o.mesh && o.mesh.name === name);
+            if (!o || o.mesh.position.lengthSq() === 0) return null;
             const v = o.mesh.getWorldPosition(new o.mesh.position.constructor()).project(c.camera);
             const r = c.renderer.domElement.getBoundingClientRect();
-            return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
+            const x = r.left + (v.x + 1) / 2 * r.width, y = r.top + (1 - v.y) / 2 * r.height;
+            const inside = x >= r.left && x <= r.right && y >= r.top && y <= r.bottom;
+            return inside ? [x, y] : null;
         }""",
-        [scene_id, name],
+        arg=[scene_id, name],
+        timeout=30_000,
     )
+    x, y = handle.json_value()
     return float(x), float(y)
 
 

@@ -188,6 +188,10 @@ def test_a_new_user_does_the_papers_four_scenarios(page: Page) -> None:
     shot(page, "4-plan")
     run(page)
     expect(page.locator("#progress")).to_contain_text("step 2 of 3", timeout=LONG)
+    # Scenario 3's leftover suggestion belongs to its run, not to this one.
+    expect(page.locator("#run")).not_to_contain_text("remove the effect")
+    # What the robot sees follows the run: after step 1 a block waits on zone M.
+    expect(page.locator("#seen")).to_contain_text("is on zone M", timeout=30_000)
     shot(page, "4-running")
     expect(page.locator("#run")).to_contain_text("the goal is reached", timeout=LONG)
     expect(page.locator("#seen")).to_have_text(

@@ -870,10 +870,14 @@ class StudioPage:
                 + event.data.get("said", event.data["step"])
             )
             self._show_step(event)
+            # The camera looked after the step: what the robot sees is what it saw then.
+            self.seen.set_text(event.data.get("seen", self.seen.text))
         elif event.kind is EventKind.STEP_STARTED:
             self.progress.set_text(f"step {event.data['index']} of {event.data['total']}…")
         elif event.kind is EventKind.RUN_STARTED:
+            # The last run's outcome and suggestions belong to it: a new run starts blank.
             self.steps_box.clear()
+            self.run_box.clear()
             self.progress.set_text(event.text)
         elif event.kind is EventKind.RUN_FINISHED:
             self.progress.set_text(event.text)

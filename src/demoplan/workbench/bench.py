@@ -668,6 +668,7 @@ class Workbench:
             total=total,
             expected=[sentence(a, objects, vocab) for a in sorted(record.predicted)],
             observed=[sentence(a, objects, vocab) for a in sorted(record.observed)],
+            seen=self.describe_state(record.observed),
             ok=ok,
         )
         if ok and not record.unknown:
