@@ -9,8 +9,8 @@ the studio's own code: the page's text, the browser's renderer and the kernel's 
   rebuilt;
 - a plan: the goal said in words, Plan clicked, until the numbered steps show, in cells of
   2–6 blocks (6 colours: the cell's perceiver tells blocks by colour, so 6 is its most);
-- Stop → card: a demonstration teleoperated with the keys (the red block between zones D and A),
-  Stop clicked, until the card counts the new demonstration;
+- Stop → card: a demonstration teleoperated with the keys (the red block between zones D and A,
+  each one a new action), Stop clicked, until the card shows the new action's conditions;
 - frame rate: the 3D view's renders per second (three.js `renderer.info`) and the arm's pose
   updates received per second, while a plan runs and while nothing moves;
 - server CPU: the studio process's CPU time (/proc) over the same windows, as % of one core.
@@ -185,12 +185,17 @@ def plans(page: Page, count: int, repeats: int) -> list[float]:
 
 
 def stop_to_card(page: Page, count: int) -> list[float]:
-    hands = Hands(page)
     top = TABLE + BLOCK
     zones = {"D": (0.62, -0.15), "A": (0.62, -0.55)}
     here, there = "D", "A"
     times = []
     for taught in range(1, count + 1):
+        hands = Hands(page)  # Stop parks the arm: each demonstration starts from there
+        hands.settle()
+        # Each demonstration teaches an action of its own (the block goes back and forth, and
+        # "from D to A" and "from A to D" are one action only once its zones are generalised).
+        name = f"move{taught}"
+        page.get_by_label("Action name").fill(name)
         page.locator("#record-button").click()
         expect(page.locator("#stop-recording")).to_be_enabled(timeout=30_000)
         hands.go(z=1.00)
@@ -204,7 +209,8 @@ def stop_to_card(page: Page, count: int) -> list[float]:
         hands.suction()
         hands.go(z=top + 0.12)
         expect(page.locator("#status")).to_have_text("ready", timeout=30_000)
-        pattern = f"{taught} demonstration\\(s\\)"
+        # The new action's card: what it needs is where this demonstration started.
+        pattern = f"1 demonstration\\(s\\)[\\s\\S]*Needs\\s+the red block is on zone {here}"
         times.append(timed_click(page, "#stop-recording", "#action-card", pattern))
         here, there = there, here
         print(f"demonstration {taught}: Stop → card {times[-1]:.0f} ms", flush=True)
@@ -326,9 +332,11 @@ def report(
         "Method: the times are taken in the page (a script clicks, a MutationObserver sees the "
         "new text), so they include the socket round trip, the workbench's operation on the "
         "simulation thread and the page's update. A plan's time includes Fast Downward's search "
-        "and the plan's validation; Stop's includes learning from every demonstration so far "
-        "and saving the library. The 3D view renders continuously (three.js, up to 30/s); the "
-        "arm's updates are counted where the view receives them. Server CPU is the studio "
+        "and the plan's validation; Stop's includes segmenting the recording, learning the new "
+        "action and its motion, and saving the library. The 3D view draws up to 60 frames a "
+        "second while something moves or a person handles the view, 4 otherwise (three.js "
+        "`renderer.info` counts them); the arm's updates are counted where the view receives "
+        "them. Server CPU is the studio "
         "process's own time from /proc (its planner processes not included).",
         END,
     ]

@@ -62,6 +62,27 @@ def test_conservative_policy_keeps_every_literal_that_held(vocab: Vocabulary) ->
     assert strs(op.delete) == {"(at ?obj ?from)", "(empty ?to)"}
 
 
+def test_two_colours_demonstrated_say_the_colour_does_not_matter(vocab: Vocabulary) -> None:
+    learned = learn_operator([move_demo(), move_demo(BLUE)], vocab, policy=Policy.CONSERVATIVE)
+    pre = strs(learned.operator.preconditions)
+    colours = {p.name for p in vocab.predicates.values() if p.family == "colour"}
+    assert not [x for x in learned.operator.preconditions if x.atom.predicate in colours], pre
+    # Everything else that held in both stays a condition.
+    assert {"(at ?obj ?from)", "(empty ?to)", "(clear ?obj)", "(not (empty ?from))"} <= pre
+    assert "the colour of ?obj does not matter: the demonstrations showed blue and red" in (
+        learned.notes
+    )
+    # A green block, never demonstrated, can now be moved: one step, the colour unasked.
+    green = learned.operator.ground(["green_block", "D", "A"])
+    assert green.applicable(scene({"green_block": "D"}, ("A", "D")) | {pos("green", "green_block")})
+
+
+def test_one_colour_demonstrated_twice_keeps_the_colour_conditions(vocab: Vocabulary) -> None:
+    op = learn_operator([move_demo(), move_demo(source="A", target="D")], vocab).operator
+    pre = strs(op.preconditions)
+    assert {"(red ?obj)", "(not (green ?obj))", "(not (blue ?obj))"} <= pre
+
+
 def test_conservative_without_negative_preconditions_learns_positive_only(
     vocab: Vocabulary,
 ) -> None:
@@ -94,7 +115,7 @@ def test_several_demonstrations_refine_by_intersection(vocab: Vocabulary) -> Non
     op = learn_operator(demos, vocab, lift=("obj",)).operator
     pre = strs(op.preconditions)
     assert "(red ?obj)" not in pre and "(not (red ?obj))" not in pre
-    assert "(not (green ?obj))" in pre  # never contradicted
+    assert "(not (held ?obj))" in pre  # never contradicted
     assert {"(at ?obj D)", "(empty A)"} <= pre
 
 

@@ -87,6 +87,31 @@ def test_the_taught_motion_generalises_to_other_blocks_and_zones(
     assert not cell.suction
 
 
+def test_a_block_put_on_an_off_centre_stack_lands_on_its_top_face(
+    cell: SimulatedCell, scene: Scene, taught: Taught
+) -> None:
+    skill = taught.skill
+    assert skill is not None
+    cell.reset(
+        scene.with_blocks(
+            Block("red", zone="A", offset=(0.012, -0.012), yaw=20.0),
+            Block("blue", on="red_block", offset=(0.01, -0.01)),
+            Block("green", zone="D"),
+        )
+    )
+    eyes = cell.camera_perceiver()
+    seen = eyes.observations_by_name()
+    outcome = perform_move(
+        cell, skill, seen["green_block"], scene.zone("A"), scene.table.height, list(seen.values())
+    )
+    assert outcome.ok, outcome.detail
+    poses = cell.block_poses()
+    green, blue = poses["green_block"][0], poses["blue_block"][0]
+    # The stack's top is 3 cm off the zone's centre: aimed at the centre, it would miss by that.
+    assert np.hypot(*(green[:2] - blue[:2])) < 0.006
+    assert "(on green_block blue_block)" in {str(a) for a in eyes.percept().state}
+
+
 def test_the_skill_works_in_another_layout(taught: Taught, scene: Scene) -> None:
     skill = taught.skill
     assert skill is not None

@@ -111,6 +111,8 @@ def learn_operator(
     notes: list[str] = []
 
     preconditions = _preconditions(table, policy, focus, negative_preconditions)
+    if policy is Policy.CONSERVATIVE:
+        notes += _generalise_attributes(preconditions, successes, bindings, op_params, vocabulary)
     rivals = _rivals(atoms, bindings)
     candidates = {a for a, e in table.items() if e.always_added and _about(a, focus)}
     add = _unambiguous(candidates, _added(successes, bindings), rivals, preconditions)
@@ -202,6 +204,50 @@ def _preconditions(
         elif ev.held_before == 0 and (negative or atom.predicate == EQUALITY):
             pre.add(Literal(atom, False))
     return pre
+
+
+def _generalise_attributes(
+    preconditions: set[Literal],
+    demos: Sequence[Demonstration],
+    bindings: Sequence[Mapping[str, str]],
+    params: Sequence[Param],
+    vocabulary: Vocabulary,
+) -> list[str]:
+    """Drop, in place, the conditions on an attribute (colour, shape, size) of a parameter
+    that the demonstrations showed with two values or more.
+
+    An object has one value per attribute, so a red and a blue demonstration leave "not green,
+    not yellow …" as conditions held in every demonstration: one demonstration per colour
+    would be needed. Two values shown say the attribute does not matter to the action; every
+    other condition stays as safe as before."""
+    families: dict[str, list[str]] = {}
+    for predicate in vocabulary.predicates.values():
+        if predicate.family:
+            families.setdefault(predicate.family, []).append(predicate.name)
+    notes = []
+    for param in params:
+        for family, values in families.items():
+            shown = sorted(
+                {
+                    value
+                    for demo, binding in zip(demos, bindings, strict=True)
+                    for value in values
+                    if Atom(value, (binding[param.variable],)) in demo.pre
+                }
+            )
+            if len(shown) < 2:
+                continue
+            dropped = {
+                lit
+                for lit in preconditions
+                if lit.atom.predicate in values and lit.atom.args == (param.variable,)
+            }
+            preconditions -= dropped
+            notes.append(
+                f"the {family} of {param.variable} does not matter: the demonstrations showed "
+                f"{' and '.join(shown)}"
+            )
+    return notes
 
 
 def _deletes(

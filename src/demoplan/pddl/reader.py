@@ -539,7 +539,7 @@ class _DomainReader(_Reader):
                 params = self.params(item.items[1:], item.lines[1:], f"predicate '{name}'")
                 known = language.predicates.get(name) if language else None
                 if known and [p.type for p in known.params] == [p.type for p in params]:
-                    predicate = Predicate(name, known.params, known.template)
+                    predicate = Predicate(name, known.params, known.template, known.family)
                 else:
                     predicate = Predicate(name, tuple(params))
                 declared.predicates[name.lower()] = (predicate, line)

@@ -1,10 +1,10 @@
 """Performing a taught move for new arguments, on any `Robot`.
 
 The keyframes are placed relative to where the block is now (from perception) and to the target
-zone's surface (the table, or the top of what is on it). The final descent stops when the block
-touches something, so a block is set down on whatever is there, as a person would. If anything
-goes wrong while a block is held, it is first set down where the arm is, then the arm retreats:
-nothing is dropped from the air.
+zone's surface: the table at the zone's centre, or the top face of what stands on the zone. The
+final descent stops when the block touches something, so a block is set down on whatever is
+there, as a person would. If anything goes wrong while a block is held, it is first set down
+where the arm is, then the arm retreats: nothing is dropped from the air.
 """
 
 from __future__ import annotations
@@ -56,8 +56,13 @@ def perform_move(
     top = np.array([block.x, block.y, table + block.top])
     grasp = top + skill.grasp_offset
     on_zone = [o for o in blocks if zone.contains(o.x, o.y) and o.name != block.name]
-    surface = table + max((o.top for o in on_zone), default=0.0)
-    release = np.array([zone.x, zone.y, surface]) + skill.release_offset
+    # On an empty zone the block goes to the zone's centre; on a stack, to the centre of the
+    # top face seen there, as a person stacks: a stack is seldom centred on its zone.
+    below = max(on_zone, key=lambda o: o.top, default=None)
+    if below is None:
+        release = np.array([zone.x, zone.y, table]) + skill.release_offset
+    else:
+        release = np.array([below.x, below.y, table + below.top]) + skill.release_offset
     carry = max(grasp[2] + skill.lift_height, release[2] + skill.lower_height)
     try:
         robot.move_ee(grasp + [0, 0, skill.approach_height], skill.carry_speed)

@@ -16,7 +16,7 @@ ZONE = TypeDef("zone", phrase="zone {name}", lifted="zone {name}")
 
 
 def colour_predicate(colour: str) -> Predicate:
-    return Predicate(colour, (Param("b", "block"),), "{b} is " + colour)
+    return Predicate(colour, (Param("b", "block"),), "{b} is " + colour, family="colour")
 
 
 def cell_vocabulary(colours: tuple[str, ...] = COLOURS) -> Vocabulary:

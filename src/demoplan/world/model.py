@@ -143,9 +143,17 @@ class Predicate:
     name: str
     params: tuple[Param, ...]
     template: str = ""
+    #: The attribute (colour, shape, size) a one-place predicate is one value of: an object has
+    #: one value of each attribute, so the predicates of a family exclude each other.
+    family: str = ""
 
     def __post_init__(self) -> None:
         check_name(self.name, "predicate")
+        if self.family and len(self.params) != 1:
+            raise ModelError(
+                f"predicate '{self.name}' is a value of '{self.family}', so it takes one "
+                f"parameter, not {len(self.params)}"
+            )
         names = [p.name for p in self.params]
         if len(set(names)) != len(names):
             raise ModelError(f"predicate '{self.name}' repeats a parameter name: {names}")

@@ -61,6 +61,7 @@ def vocabulary_to_json(v: Vocabulary) -> Json:
                 "name": p.name,
                 "params": [[x.name, x.type] for x in p.params],
                 "template": p.template,
+                **({"family": p.family} if p.family else {}),
             }
             for p in v.predicates.values()
         ],
@@ -79,7 +80,12 @@ def vocabulary_from_json(data: Json) -> Vocabulary:
             for t in data.get("types", [])
         ],
         [
-            Predicate(p["name"], tuple(Param(n, t) for n, t in p["params"]), p.get("template", ""))
+            Predicate(
+                p["name"],
+                tuple(Param(n, t) for n, t in p["params"]),
+                p.get("template", ""),
+                p.get("family", ""),
+            )
             for p in data.get("predicates", [])
         ],
     )
