@@ -55,6 +55,7 @@ bench: $(STAMP) browser
 	$(BIN)/python benchmarks/planning.py
 	$(BIN)/python benchmarks/perception.py
 	$(BIN)/python benchmarks/execution.py
+	$(BIN)/python benchmarks/stacking.py
 	$(BIN)/python benchmarks/learning.py
 	$(BIN)/python benchmarks/fuzz.py
 	$(BIN)/python benchmarks/studio.py

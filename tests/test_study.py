@@ -112,6 +112,30 @@ def test_a_block_put_on_an_off_centre_stack_lands_on_its_top_face(
     assert "(on green_block blue_block)" in {str(a) for a in eyes.percept().state}
 
 
+def test_a_block_near_the_robots_body_is_carried_onto_a_stack_within_reach(
+    taught: Taught, scene: Scene
+) -> None:
+    """The demonstrated carry height plus a two-block stack is out of reach above (0.45, -0.21):
+    measured, the arm stopped 26 mm short there."""
+    skill = taught.skill
+    assert skill is not None
+    layout = Scene(
+        zones=(Zone("P", 0.453, -0.205), Zone("Q", 0.468, -0.603)),
+        table=scene.table,
+        cameras=scene.cameras,
+    )
+    blocks = (Block("red", zone="Q"), Block("blue", on="red_block"), Block("green", zone="P"))
+    with SimulatedCell(layout.with_blocks(*blocks)) as other:
+        eyes = other.camera_perceiver()
+        seen = eyes.observations_by_name()
+        outcome = perform_move(
+            other, skill, seen["green_block"], layout.zone("Q"), layout.table.height,
+            list(seen.values()),
+        )  # fmt: skip
+        assert outcome.ok, outcome.detail
+        assert "(on green_block blue_block)" in {str(a) for a in eyes.percept().state}
+
+
 def test_the_skill_works_in_another_layout(taught: Taught, scene: Scene) -> None:
     skill = taught.skill
     assert skill is not None

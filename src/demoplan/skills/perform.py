@@ -21,6 +21,9 @@ from demoplan.robots.base import GraspLost, MotionFailed, Robot, UnreachableTarg
 from demoplan.scene.model import Zone
 from demoplan.skills.keyframes import MoveSkill
 
+#: How far (m) a block carried to a stack clears the stack's top.
+STACK_CLEARANCE = 0.05
+
 
 class Failure(Enum):
     GRASP = "grasp failed"
@@ -63,7 +66,10 @@ def perform_move(
         release = np.array([zone.x, zone.y, table]) + skill.release_offset
     else:
         release = np.array([below.x, below.y, table + below.top]) + skill.release_offset
-    carry = max(grasp[2] + skill.lift_height, release[2] + skill.lower_height)
+    # Above a stack the demonstrated descent, added to the stack's height, would carry the
+    # block out of the arm's reach near its body: clearing the stack's top is enough there.
+    above = skill.lower_height if below is None else min(skill.lower_height, STACK_CLEARANCE)
+    carry = max(grasp[2] + skill.lift_height, release[2] + above)
     try:
         robot.move_ee(grasp + [0, 0, skill.approach_height], skill.carry_speed)
         robot.move_ee(grasp, skill.descent_speed)
