@@ -56,6 +56,7 @@ bench: $(STAMP) browser
 	$(BIN)/python benchmarks/perception.py
 	$(BIN)/python benchmarks/execution.py
 	$(BIN)/python benchmarks/stacking.py
+	$(BIN)/python benchmarks/tasks.py
 	$(BIN)/python benchmarks/learning.py
 	$(BIN)/python benchmarks/fuzz.py
 	$(BIN)/python benchmarks/studio.py

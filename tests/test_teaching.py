@@ -39,8 +39,9 @@ def test_a_person_teleoperates_between_start_and_stop(
     seen = {o.name: o for o in world.cell.camera_perceiver().observations()}
     teleop = world.teleoperator
     teleop.velocity([0.0, 0.0, 0.05], 0.4)  # lift the cup a little first
+    zone = scene.zone("M")
     ScriptedTeacher(world.cell, seed=2).move_block(
-        seen["red_block"], scene.zone("M"), scene.table.height
+        seen["red_block"], (zone.x, zone.y), scene.table.height
     )
     view = bench.stop_demonstration("moveObject")
     assert not world.recording

@@ -22,6 +22,8 @@ from demoplan.cli.common import POLICY_HELP, ExitCode, Parser, run_within_timeou
 from demoplan.errors import DemoplanError, RobotError
 
 POLICY_NAMES = ("changed", "conservative")
+#: The tasks of `study --task` (demoplan.study.tasks.TASKS), named here to keep `--help` fast.
+TASK_NAMES = ("sort", "swap", "tower")
 PLANNER_HELP = (
     "fast-downward (default), fast-downward-inprocess, fast-downward-driver, or any "
     "unified-planning engine (e.g. pyperplan)"
@@ -77,7 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     teach.add_argument("name", help="the action's name, e.g. moveObject")
     teach.add_argument("--block", help="the block to move, e.g. red_block")
-    teach.add_argument("--to", help="the zone to put it on, e.g. A")
+    teach.add_argument("--to", help="the zone or block to put it on, e.g. A or blue_block")
     teach.add_argument("--recording", metavar="FILE.npz", help="teach from a saved recording")
     teach.add_argument(
         "--generalise", action="append", default=[], metavar="ROLE",
@@ -165,6 +167,12 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument(
         "--no-interference", action="store_true", help="no person moving a block during the swap"
     )
+    study.add_argument(
+        "--task", choices=TASK_NAMES,
+        help="instead of the paper, a task whose actions are taught first and then composed: "
+        "tower (red on blue on green on yellow), sort (each block onto its zone), swap (the "
+        "paper's swap, taught conservatively)",
+    )  # fmt: skip
     study.set_defaults(run=_command("cell", "cmd_study"))
 
     scenarios = sub.add_parser(
@@ -192,7 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     scene(demonstrate)
     demonstrate.add_argument("--block", required=True, help="the block to move, e.g. red_block")
-    demonstrate.add_argument("--to", required=True, help="the zone to put it on, e.g. A")
+    demonstrate.add_argument(
+        "--to", required=True, help="the zone or block to put it on, e.g. A or blue_block"
+    )
     demonstrate.add_argument("--seed", type=int, default=0, help="the teacher's randomness")
     demonstrate.add_argument("-o", "--output", required=True, help="recording file (.npz)")
     demonstrate.set_defaults(run=_command("cell", "cmd_demonstrate"))

@@ -66,16 +66,16 @@ def cmd_demonstrate(args: argparse.Namespace) -> int:
 
     scene = load_scene(args.scene)
     block = scene.block(args.block)
-    scene.zone(args.to)
-    if scene.support_of(block).name == args.to:
-        raise DemoplanError(f"{args.block} is already on zone {args.to}; pick another zone")
+    scene.target(args.to)
+    if scene.support_of(block).name == args.to or block.on == args.to:
+        raise DemoplanError(f"{args.block} is already on {args.to}; pick another target")
     check_writable(args.output, "recording")
     say("building the work cell (MuJoCo physics, Baxter arm, camera) ...")
     from demoplan.demonstration import demonstrate_move, segment
     from demoplan.robots.sim import open_cell
 
     with open_cell(scene) as cell:
-        say(f"a person teleoperates the arm: {args.block} onto zone {args.to} ...")
+        say(f"a person teleoperates the arm: {args.block} onto {args.to} ...")
         recording = demonstrate_move(
             cell, cell.camera_perceiver(), scene, args.block, args.to, seed=args.seed
         )
@@ -92,6 +92,8 @@ def cmd_demonstrate(args: argparse.Namespace) -> int:
 def cmd_study(args: argparse.Namespace) -> int:
     from demoplan.scene import load_scene
 
+    if args.task is not None:
+        return _task_study(args)
     started = time.perf_counter()
     say(
         f"The paper's four scenarios in the simulated work cell, '{args.policy}' policy. "
@@ -155,5 +157,35 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
         for r in records:
             say(f"  {r.number}. {r.title}: {r.outcome.value if r.outcome else 'not finished'}")
         return ExitCode.OK if study.as_expected else ExitCode.NO_RESULT
+
+    return with_planner(args.planner, run)
+
+
+def _task_study(args: argparse.Namespace) -> int:
+    from demoplan.study.tasks import TASKS, TaskOutcome
+    from demoplan.study.workcell import run_task_study
+
+    if args.scene is not None:
+        raise DemoplanError("a task brings its own cell: --task and --scene go without each other")
+    task = TASKS[args.task]
+    started = time.perf_counter()
+    say(f"Task '{task.name}': {task.title}. Goal: {task.goal}.")
+    say(
+        "A scripted person teaches every action it needs by teleoperation (conservative policy, "
+        "every role generalised); states come from the camera."
+    )
+    report = Path(args.report)
+    narrator = printer(pddl=True, saves=False)
+
+    def run(planner: Planner) -> int:
+        record = run_task_study(task, planner, report, on_event=lambda e: print_event(narrator, e))
+        say("")
+        say(
+            f"Summary ({time.perf_counter() - started:.1f} s): "
+            f"{record.outcome.value if record.outcome else 'not finished'}; "
+            f"{record.demonstrations} demonstrations, {len(record.accepted)} suggestions accepted"
+        )
+        say(f"Report: {report / 'report.md'} and {report / 'log.json'}")
+        return ExitCode.OK if record.outcome is TaskOutcome.REACHED else ExitCode.NO_RESULT
 
     return with_planner(args.planner, run)

@@ -82,7 +82,7 @@ def cmd_teach(args: argparse.Namespace) -> int:
     library = library_of(args)
     if args.recording is None and (args.block is None or args.to is None):
         raise DemoplanError(
-            "say what to demonstrate: --block NAME --to ZONE (or --recording FILE.npz)"
+            "say what to demonstrate: --block NAME --to ZONE_OR_BLOCK (or --recording FILE.npz)"
         )
     narrator = printer(pddl=False)
 
@@ -99,7 +99,7 @@ def cmd_teach(args: argparse.Namespace) -> int:
 
             scene = load_scene(args.scene)
             scene.block(args.block)
-            scene.zone(args.to)
+            scene.target(args.to)
             say("building the work cell (MuJoCo physics, Baxter arm, camera) ...")
             with CellWorld(scene) as world:
                 bench = _bench(args, planner, world, library)

@@ -3,7 +3,7 @@
 The teacher looks at the scene (block observations, as a person sees them), then drives the
 same teleoperation a person would — velocity commands that speed up and slow down, a hand that
 is not perfectly steady, corrections when close, short pauses — to pick a block up and put it on
-a zone. It never writes symbolic facts: what was demonstrated is found afterwards by
+a zone or on another block. It never writes symbolic facts: what was demonstrated is found afterwards by
 segmentation, from the recorded motion and the perceived scenes.
 """
 
@@ -15,10 +15,10 @@ import numpy as np
 
 from demoplan.demonstration.recording import Recorder, Recording, recording_from
 from demoplan.demonstration.teleop import TICK, Teleoperator
-from demoplan.errors import RobotError
+from demoplan.errors import DemoplanError, RobotError
 from demoplan.perception.observe import Observation, Percept
 from demoplan.robots.base import MotionFailed, Robot
-from demoplan.scene.model import Scene, Zone
+from demoplan.scene.model import Scene
 
 
 class Eyes(Protocol):
@@ -70,9 +70,10 @@ class ScriptedTeacher:
             self.teleop.hold(float(self.rng.uniform(0.15, 0.6)))
 
     def move_block(
-        self, block: Observation, zone: Zone, table: float, support: float = 0.0
+        self, block: Observation, at: tuple[float, float], table: float, support: float = 0.0
     ) -> None:
-        """Pick `block` up and put it on `zone` (on top of `support` metres of blocks)."""
+        """Pick `block` up and put it down centred on `at` (x, y), on top of `support` metres of
+        blocks: a zone's centre, or the top face of the block it goes on."""
         top = np.array([block.x, block.y, table + block.top])
         self.reach(top + [0, 0, 0.10 + self.rng.uniform(0, 0.04)])
         self.pause()
@@ -84,7 +85,7 @@ class ScriptedTeacher:
         grip = self.robot.ee_pose().position - top  # where the cup sits on the block
         self.reach(top + [0, 0, 0.12 + self.rng.uniform(0, 0.04)])
         self.pause()
-        above = np.array([zone.x, zone.y, table + support + block.size]) + grip
+        above = np.array([at[0], at[1], table + support + block.size]) + grip
         self.reach(above + [0, 0, 0.10 + self.rng.uniform(0, 0.03)])
         self.pause()
         self.reach(above + [0, 0, 0.003], precision=0.001, slow=True)
@@ -99,24 +100,21 @@ def demonstrate_move(
     eyes: Eyes,
     scene: Scene,
     block: str,
-    zone: str,
+    target: str,
     seed: int = 0,
 ) -> Recording:
-    """Record the scripted teacher moving `block` onto `zone`: scene before, motion, scene after."""
+    """Record the scripted teacher moving `block` onto `target`, a zone or a block: scene
+    before, motion, scene after."""
     robot.park()
     before_blocks, before = _complete_look(eyes, "before")
     seen = {o.name: o for o in before_blocks}
     if block not in seen:
         raise RobotError(f"the teacher cannot see {block}; it sees {', '.join(seen) or 'nothing'}")
-    target = scene.zone(zone)
-    below = [o for o in before_blocks if target.contains(o.x, o.y) and o.name != block]
-    support = max((o.top for o in below), default=0.0)
+    at, support = _aim(scene, seen, block, target)
     recorder = Recorder()
     robot.add_listener(recorder)
     try:
-        ScriptedTeacher(robot, seed=seed).move_block(
-            seen[block], target, scene.table.height, support
-        )
+        ScriptedTeacher(robot, seed=seed).move_block(seen[block], at, scene.table.height, support)
     finally:
         robot.remove_listener(recorder)
     robot.park()
@@ -125,6 +123,36 @@ def demonstrate_move(
         recorder, before.state, after.state, before_blocks, after_blocks, scene.zones,
         teacher_seed=seed, table_height=scene.table.height,
     )  # fmt: skip
+
+
+def _aim(
+    scene: Scene, seen: dict[str, Observation], block: str, target: str
+) -> tuple[tuple[float, float], float]:
+    """Where a person puts the block down for `target`, and how high the surface there is:
+    a zone's centre on whatever stands on it, or the top face of the block named."""
+    zones = {z.name: z for z in scene.zones}
+    if target in zones:
+        zone = zones[target]
+        below = [o for o in seen.values() if zone.contains(o.x, o.y) and o.name != block]
+        return (zone.x, zone.y), max((o.top for o in below), default=0.0)
+    if target == block:
+        raise DemoplanError(f"a block cannot be put on itself: put {block} on a zone or a block")
+    if target not in seen:
+        if target in {b.name for b in scene.blocks}:
+            raise RobotError(f"the teacher cannot see {target}, so cannot put {block} on it")
+        known = ", ".join([*zones, *(b.name for b in scene.blocks if b.name != block)])
+        raise DemoplanError(f"no zone or block '{target}' to put {block} on; there are {known}")
+    onto = seen[target]
+    above = [
+        o.name for o in seen.values()
+        if o.name not in (block, target) and abs(o.x - onto.x) < onto.size / 2
+        and abs(o.y - onto.y) < onto.size / 2 and o.top > onto.top
+    ]  # fmt: skip
+    if above:
+        raise RobotError(
+            f"the teacher cannot put {block} on {target}: {', '.join(above)} stands on it"
+        )
+    return (onto.x, onto.y), onto.top
 
 
 def _complete_look(eyes: Eyes, when: str) -> tuple[list[Observation], Percept]:

@@ -147,12 +147,8 @@ class CellWorld:
     # -- teaching ------------------------------------------------------------------------
 
     def demonstrate(self, block: str, target: str, seed: int = 0) -> Taught:
-        """The scripted person teleoperates the arm to move `block` onto zone `target`."""
-        if target not in {z.name for z in self.scene.zones}:
-            raise DemoplanError(
-                f"the scripted person puts blocks on zones; '{target}' is none of "
-                f"{', '.join(z.name for z in self.scene.zones)}"
-            )
+        """The scripted person teleoperates the arm to move `block` onto `target` (a zone or a
+        block)."""
         recording = demonstrate_move(
             self.cell, self._perceiver(), self.scene, block, target, seed=seed
         )

@@ -149,6 +149,18 @@ class Scene:
                 return b
         raise ModelError(f"no block '{name}'; blocks: {', '.join(b.name for b in self.blocks)}")
 
+    def target(self, name: str) -> Zone | Block:
+        """What a block can be put on: a zone, or a block, by name."""
+        places: list[Zone | Block] = [*self.zones, *self.blocks]
+        for place in places:
+            if place.name == name:
+                return place
+        raise ModelError(
+            f"nowhere called '{name}' to put a block on: zones "
+            f"{', '.join(z.name for z in self.zones)}; blocks "
+            f"{', '.join(b.name for b in self.blocks)}"
+        )
+
     def with_blocks(self, *blocks: Block) -> Scene:
         """The same cell with other blocks on it (the layout and cameras stay)."""
         return replace(self, blocks=tuple(blocks))

@@ -31,6 +31,7 @@ from demoplan.planning import Planner
 from demoplan.robots.render import write_png
 from demoplan.scene.model import Scene
 from demoplan.study.paper import PaperStudy, ScenarioRecord, check_scene
+from demoplan.study.tasks import CellTask, TaskRecord, TaskStudy
 from demoplan.workbench import Event, EventKind, Workbench
 from demoplan.world.cell import cell_vocabulary
 
@@ -82,6 +83,91 @@ def run_study(
         shutil.rmtree(staging, ignore_errors=True)
         raise
     return StudyResult(records, study.as_expected, tuple(o.value for o in study.expected), timings)
+
+
+def run_task_study(
+    task: CellTask,
+    planner: Planner,
+    report: Path,
+    on_event: Callable[[Event], None] | None = None,
+) -> TaskRecord:
+    """One task in the cell, its scripted person teaching every action it needs and asking for
+    its goal; report.md, log.json, the frames and the taught library go to `report`."""
+    staging = _staging(report)
+    started = time.perf_counter()
+    try:
+        frames: dict[int, str] = {}
+        events: list[Event] = []
+        with CellWorld(task.scene, progress=_progress(on_event)) as world:
+            world.connect()
+            bench = Workbench(
+                world, planner, ActionLibrary(staging / "library", cell_vocabulary()),
+                policy=Policy.CONSERVATIVE, pictures=True,
+            )  # fmt: skip
+            bench.events.subscribe(_frame_saver(staging, frames))
+            bench.events.subscribe(events.append)
+            if on_event is not None:
+                bench.events.subscribe(on_event)
+            record = TaskStudy(bench, task).run()
+            simulated = world.time
+        timings = {
+            "total wall s": round(time.perf_counter() - started, 2),
+            "simulated s": round(simulated, 2),
+        }
+        write_task_report(staging, record, events, timings, frames)
+        _switch_in(staging, report)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return record
+
+
+def write_task_report(
+    folder: Path,
+    record: TaskRecord,
+    events: Sequence[Event],
+    timings: dict[str, float],
+    frames: dict[int, str],
+) -> None:
+    task = record.task
+    log = {
+        "task": task.name,
+        "title": task.title,
+        "goal": task.goal,
+        "zones": [z.name for z in task.scene.zones],
+        "blocks": [b.name for b in task.scene.blocks],
+        "outcome": record.outcome.value if record.outcome else "",
+        "demonstrations": record.demonstrations,
+        "accepted_suggestions": record.accepted,
+        "plan": record.plan,
+        "timings": timings,
+        "events": [e.to_json() for e in events if e.kind is not EventKind.FRAME],
+    }
+    (folder / "log.json").write_text(json.dumps(log, indent=2) + "\n")
+    lines = [
+        f"# demoplan study --task {task.name}: {task.title}",
+        "",
+        f"Goal: {task.goal}. Zones {', '.join(z.name for z in task.scene.zones)}; blocks "
+        f"{', '.join(b.name for b in task.scene.blocks)}; {timings['total wall s']:.1f} s wall "
+        f"for {timings['simulated s']:.1f} s simulated. Everything below is in the order it "
+        "happened.",
+        "",
+    ]
+    previous: EventKind | None = None
+    for event in events:
+        changed = previous in (EventKind.SCENE_LOADED, EventKind.PERSON_MOVED_BLOCK)
+        lines += _report_lines(event, frames, shown_scene=changed)
+        if event.kind is not EventKind.FRAME:
+            previous = event.kind
+    outcome = record.outcome.value if record.outcome else "not finished"
+    lines += [
+        f"**Outcome:** {outcome}"
+        + (f" ({record.detail})" if record.detail else "")
+        + f"; {record.demonstrations} demonstrations, {len(record.accepted)} suggestions "
+        "accepted.",
+        "",
+    ]
+    (folder / "report.md").write_text("\n".join(lines) + "\n")
 
 
 def _progress(on_event: Callable[[Event], None] | None) -> Callable[[str], None]:

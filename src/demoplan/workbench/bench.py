@@ -239,6 +239,7 @@ class Workbench:
         """A scripted person demonstrates moving `block` onto `target`; the action `name` is
         taught from it (or, if it exists, learns from it as another demonstration)."""
         self.scene.block(block)  # refuse unknown names before anything moves
+        self.scene.target(target)
         self.emit(
             EventKind.DEMONSTRATION_STARTED,
             f"a person demonstrates {name}: {self._phrase(block)} onto {self._phrase(target)}",
@@ -284,7 +285,9 @@ class Workbench:
     def _learn(
         self, name: str, taught: Taught, generalise: Sequence[str], policy: Policy | None
     ) -> ActionView:
-        demo = taught.demonstration
+        # A recording does not know what the person will call the action: now it is named.
+        demo = replace(taught.demonstration, action=name)
+        taught = replace(taught, demonstration=demo)
         self.emit(
             EventKind.DEMONSTRATED,
             f"observed {demo.label()}",

@@ -1,0 +1,218 @@
+"""Tasks beyond one action: a scripted person teaches several actions by demonstration, then
+asks for a goal the planner reaches by composing all of them.
+
+A task is a scene, the demonstrations the person gives (each a teleoperated move in the cell,
+from an arrangement of the blocks), and a goal in sentences. The person teaches with the
+`conservative` policy, every role generalised; when a plan is refused or a run fails, they
+accept the first suggestion (at most `MAX_FIXES` times). What the robot does comes from the
+world: in the cell, the camera and the physics.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from enum import Enum
+
+from demoplan.errors import LearningError
+from demoplan.execution.result import Outcome
+from demoplan.induction import Policy
+from demoplan.scene import Block, Scene, Zone, load_scene
+from demoplan.workbench import EventKind, Workbench
+
+#: Suggestions the scripted person accepts before giving up on a task.
+MAX_FIXES = 2
+ROLES = ("obj", "from", "to")
+
+
+@dataclass(frozen=True)
+class Lesson:
+    """One demonstration: with the blocks arranged so (block → zone or block it stands on),
+    the person moves `block` onto `target` to teach `action`."""
+
+    action: str
+    block: str
+    target: str
+    arrangement: Mapping[str, str]
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class CellTask:
+    name: str
+    title: str
+    #: The cell the person teaches in, with the blocks where the task starts.
+    scene: Scene
+    lessons: tuple[Lesson, ...]
+    goal: str
+
+
+class TaskOutcome(Enum):
+    REACHED = "goal reached (as perceived)"
+    NO_PLAN = "no plan, and no suggestion left to try"
+    NOT_REACHED = "goal not reached"
+
+
+@dataclass
+class TaskRecord:
+    task: CellTask
+    outcome: TaskOutcome | None = None
+    demonstrations: int = 0
+    #: The suggestions accepted, as the person read them.
+    accepted: list[str] = field(default_factory=list)
+    plan: list[str] = field(default_factory=list)
+    detail: str = ""
+
+
+def arranged(scene: Scene, arrangement: Mapping[str, str]) -> Scene:
+    """The scene's blocks placed as `arrangement` says (block → the zone or block under it),
+    the blocks it does not name left out; blocks are placed in an order that puts every block
+    after the one it stands on."""
+    zones = {z.name for z in scene.zones}
+    size = {b.name: b.size for b in scene.blocks}
+    placed: list[Block] = []
+    pending = dict(arrangement)
+    while pending:
+        done = {b.name for b in placed}
+        ready = [b for b, under in pending.items() if under in zones or under in done]
+        if not ready:
+            raise LearningError(f"the arrangement {dict(arrangement)} stacks blocks in a loop")
+        for name in sorted(ready):
+            under = pending.pop(name)
+            colour = name.removesuffix("_block")
+            placed.append(
+                Block(colour, zone=under, size=size.get(name, Block(colour).size))
+                if under in zones
+                else Block(colour, on=under, size=size.get(name, Block(colour).size))
+            )
+    return replace(scene, blocks=tuple(placed))
+
+
+class TaskStudy:
+    """A scripted person doing one task on a workbench."""
+
+    def __init__(self, bench: Workbench, task: CellTask) -> None:
+        self.bench = bench
+        self.task = task
+
+    def teach(self, record: TaskRecord) -> None:
+        bench = self.bench
+        for lesson in self.task.lessons:
+            bench.load_scene(arranged(self.task.scene, lesson.arrangement))
+            existing = bench.find(lesson.action)
+            view = bench.demonstrate(
+                lesson.action, lesson.block, lesson.target, seed=lesson.seed,
+                generalise=() if existing else ROLES,
+                policy=None if existing else Policy.CONSERVATIVE,
+            )  # fmt: skip
+            record.demonstrations += 1
+            demo = bench.action(view.name).action.demonstrations[-1]
+            if demo.role_map["obj"] != lesson.block or demo.role_map["to"] != lesson.target:
+                raise LearningError(
+                    f"the demonstration was read as {demo.label()}, not as putting "
+                    f"{lesson.block} on {lesson.target}"
+                )
+            if bench.library is not None:
+                bench.save(view.name)
+
+    def ask(self, record: TaskRecord, scene: Scene | None = None) -> TaskRecord:
+        """Set the cell out (the task's own start, or `scene`), ask for the goal, and run the
+        plan; accept a suggestion and try again when it is refused or fails."""
+        bench = self.bench
+        start = scene or self.task.scene
+        for _ in range(MAX_FIXES + 1):
+            bench.load_scene(start)
+            bench.set_goal(self.task.goal)
+            result = bench.plan()
+            if not result.solved:
+                bench.why_no_plan()
+                if not self._accept_one(record):
+                    record.outcome = TaskOutcome.NO_PLAN
+                    return record
+                continue
+            assert result.plan is not None and bench.last_task is not None
+            record.plan = [bench.step_sentence(bench.last_task, s) for s in result.plan.steps]
+            execution = bench.execute()
+            if execution.outcome is Outcome.SUCCESS:
+                record.outcome = TaskOutcome.REACHED
+                return record
+            record.detail = execution.outcome.value
+            if not self._accept_one(record):
+                break
+        record.outcome = TaskOutcome.NOT_REACHED
+        return record
+
+    def run(self) -> TaskRecord:
+        record = TaskRecord(self.task)
+        self.bench.emit(EventKind.SECTION, f"Task: {self.task.title}", number=1)
+        self.teach(record)
+        return self.ask(record)
+
+    def _accept_one(self, record: TaskRecord) -> bool:
+        fixes = self.bench.fixes
+        if not fixes or len(record.accepted) >= MAX_FIXES:
+            return False
+        record.accepted.append(fixes[0].text)
+        self.bench.accept(fixes[0])
+        for name in self.bench.session.dirty.copy():
+            if self.bench.library is not None:
+                self.bench.save(name)
+        return True
+
+
+# -- the tasks --------------------------------------------------------------------------------
+
+RED, BLUE, GREEN, YELLOW = "red_block", "blue_block", "green_block", "yellow_block"
+
+
+def _four_zones() -> Scene:
+    """The paper's cell with a fourth zone B beside A (zones A, B, D, M)."""
+    paper = load_scene()
+    return replace(paper, zones=(*paper.zones, Zone("B", 0.62, -0.35)))
+
+
+def _tasks() -> dict[str, CellTask]:
+    four = _four_zones()
+    stack = (
+        Lesson("stack", RED, BLUE, {RED: "D", BLUE: "A"}),
+        Lesson("stack", BLUE, GREEN, {BLUE: "D", GREEN: "A"}, seed=1),
+    )
+    unstack = (
+        Lesson("unstack", RED, "M", {BLUE: "A", RED: BLUE}, seed=2),
+        Lesson("unstack", GREEN, "D", {YELLOW: "A", GREEN: YELLOW}, seed=3),
+    )
+    move = (
+        Lesson("moveObject", RED, "A", {RED: "D"}),
+        Lesson("moveObject", BLUE, "D", {BLUE: "M"}, seed=1),
+    )
+    return {
+        "tower": CellTask(
+            "tower",
+            "a tower of four blocks, red on blue on green on yellow",
+            arranged(four, {RED: "D", BLUE: "A", GREEN: "M", YELLOW: "B"}),
+            stack + unstack,
+            "the red block is on the blue block and the blue block is on the green block and "
+            "the green block is on the yellow block",
+        ),
+        "sort": CellTask(
+            "sort",
+            "sorting four blocks onto their zones: red to A, blue to B, green to D, yellow to M",
+            arranged(
+                replace(four, zones=(*four.zones, Zone("E", 0.50, -0.55))),
+                {RED: "M", BLUE: RED, GREEN: "A", YELLOW: "B"},
+            ),
+            move + unstack,
+            "the red block is on zone A and the blue block is on zone B and the green block is "
+            "on zone D and the yellow block is on zone M",
+        ),
+        "swap": CellTask(
+            "swap",
+            "the paper's swap: blue on A, red on D, a free zone M; swap the two blocks",
+            arranged(load_scene(), {BLUE: "A", RED: "D"}),
+            move,
+            "the red block is on zone A and the blue block is on zone D",
+        ),
+    }
+
+
+TASKS = _tasks()

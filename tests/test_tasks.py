@@ -1,0 +1,108 @@
+"""Tasks that compose several taught actions: symbolically (fast), then once each in the cell."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from demoplan.cli import TASK_NAMES, main
+from demoplan.errors import LearningError
+from demoplan.execution.cell import CellWorld
+from demoplan.execution.symbolic import SymbolicWorld
+from demoplan.planning import Planner
+from demoplan.study.tasks import TASKS, TaskOutcome, TaskStudy, arranged
+from demoplan.workbench import Workbench
+
+#: Each task's goal as the block → support it asks for.
+GOALS = {
+    "tower": {
+        "red_block": "blue_block",
+        "blue_block": "green_block",
+        "green_block": "yellow_block",
+    },
+    "sort": {"red_block": "A", "blue_block": "B", "green_block": "D", "yellow_block": "M"},
+    "swap": {"red_block": "A", "blue_block": "D"},
+}
+#: The fewest moves from each task's start (counted by hand from its scene), and the actions
+#: the plan needs: the sorting unstacks blue from red and moves the others zone to zone.
+OPTIMAL = {"tower": 3, "sort": 5, "swap": 3}
+USED = {"tower": {"stack"}, "sort": {"moveObject", "unstack"}, "swap": {"moveObject"}}
+
+
+def supports(state: frozenset[object]) -> dict[str, str]:
+    return {
+        a.args[0]: a.args[1]  # type: ignore[attr-defined]
+        for a in state
+        if a.predicate in ("at", "on")  # type: ignore[attr-defined]
+    }
+
+
+def test_the_command_line_names_every_task() -> None:
+    assert tuple(sorted(TASKS)) == TASK_NAMES
+
+
+@pytest.mark.parametrize("name", sorted(TASKS))
+def test_each_task_is_taught_and_reached_symbolically(name: str, planner: Planner) -> None:
+    task = TASKS[name]
+    bench = Workbench(SymbolicWorld(task.scene), planner)
+    record = TaskStudy(bench, task).run()
+    assert record.outcome is TaskOutcome.REACHED, record.detail
+    actions = {lesson.action for lesson in task.lessons}
+    assert len(actions) >= 1 and set(bench.actions) == actions
+    assert record.demonstrations <= 2 * len(actions)
+    assert record.accepted == []
+    assert len(record.plan) == OPTIMAL[name]
+    final = supports(bench.perceive().state)
+    assert all(final[b] == under for b, under in GOALS[name].items()), final
+    assert {line.split()[0] for line in record.plan} == USED[name]
+
+
+def test_an_arrangement_that_stacks_in_a_loop_is_refused() -> None:
+    scene = TASKS["tower"].scene
+    with pytest.raises(LearningError, match="loop"):
+        arranged(scene, {"red_block": "blue_block", "blue_block": "red_block"})
+
+
+def test_a_task_brings_its_own_cell(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["study", "--task", "tower", "--scene", "x.toml"]) == 2
+    err = capsys.readouterr().err
+    assert "--task and --scene" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["sort", "swap"])
+def test_each_task_in_the_cell(name: str, planner: Planner) -> None:
+    task = TASKS[name]
+    with CellWorld(task.scene) as world:
+        bench = Workbench(world, planner)
+        record = TaskStudy(bench, task).run()
+        assert record.outcome is TaskOutcome.REACHED, record.detail
+        assert record.accepted == []
+        truth = {
+            name: pose[0] for name, pose in world.cell.block_poses().items()
+        }  # the simulator's own poses: each goal block on its zone
+        for block, zone in GOALS[name].items():
+            z = task.scene.zone(zone)
+            assert (
+                abs(truth[block][0] - z.x) < z.size / 2 and abs(truth[block][1] - z.y) < z.size / 2
+            )
+
+
+@pytest.mark.slow
+def test_study_task_tower_writes_its_report(tmp_path: Path) -> None:
+    report = tmp_path / "report"
+    assert main(["study", "--task", "tower", "--report", str(report)]) == 0
+    log = json.loads((report / "log.json").read_text())
+    assert log["outcome"] == "goal reached (as perceived)"
+    assert log["demonstrations"] == 4 and log["accepted_suggestions"] == []
+    assert [step.split()[0] for step in log["plan"]] == ["stack", "stack", "stack"]
+    text = (report / "report.md").read_text()
+    assert "A person demonstrates stack: the red block onto the blue block" in text
+    assert "Observed (stack red_block D blue_block)" in text
+    assert sorted(p.name for p in (report / "library" / "actions").iterdir()) == [
+        "stack",
+        "unstack",
+    ]
+    assert any(p.suffix == ".png" for p in report.iterdir())
