@@ -136,6 +136,35 @@ def test_a_block_near_the_robots_body_is_carried_onto_a_stack_within_reach(
         assert "(on green_block blue_block)" in {str(a) for a in eyes.percept().state}
 
 
+def test_a_block_is_taken_off_a_high_stack_near_the_robots_body(
+    taught: Taught, scene: Scene
+) -> None:
+    """Above a 3-high stack at (0.47, -0.22) the demonstrated approach is out of the arm's
+    reach: the skill approaches as high as the arm gets there instead of failing."""
+    skill = taught.skill
+    assert skill is not None
+    layout = Scene(
+        zones=(Zone("B", 0.469, -0.215), Zone("A", 0.571, -0.421)),
+        table=scene.table,
+        cameras=scene.cameras,
+    )
+    blocks = (
+        Block("green", zone="B"),
+        Block("yellow", on="green_block"),
+        Block("blue", on="yellow_block"),
+    )
+    with SimulatedCell(layout.with_blocks(*blocks)) as other:
+        eyes = other.camera_perceiver()
+        seen = eyes.observations_by_name()
+        outcome = perform_move(
+            other, skill, seen["blue_block"], layout.zone("A"), layout.table.height,
+            list(seen.values()),
+        )  # fmt: skip
+        assert outcome.ok, outcome.detail
+        state = {str(a) for a in eyes.percept().state}
+        assert {"(at blue_block A)", "(on yellow_block green_block)"} <= state
+
+
 def test_the_skill_works_in_another_layout(taught: Taught, scene: Scene) -> None:
     skill = taught.skill
     assert skill is not None

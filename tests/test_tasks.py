@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from demoplan.cli import TASK_NAMES, main
-from demoplan.errors import LearningError
+from demoplan.errors import ModelError
 from demoplan.execution.cell import CellWorld
 from demoplan.execution.symbolic import SymbolicWorld
 from demoplan.planning import Planner
@@ -59,16 +59,24 @@ def test_each_task_is_taught_and_reached_symbolically(name: str, planner: Planne
     assert {line.split()[0] for line in record.plan} == USED[name]
 
 
-def test_an_arrangement_that_stacks_in_a_loop_is_refused() -> None:
+def test_an_arrangement_that_stacks_in_a_loop_or_on_nothing_is_refused() -> None:
     scene = TASKS["tower"].scene
-    with pytest.raises(LearningError, match="loop"):
+    with pytest.raises(ModelError, match="loop"):
         arranged(scene, {"red_block": "blue_block", "blue_block": "red_block"})
+    with pytest.raises(ModelError, match="no zone and no block placed"):
+        arranged(scene, {"red_block": "green_block"})
 
 
-def test_a_task_brings_its_own_cell(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["study", "--task", "tower", "--scene", "x.toml"]) == 2
+@pytest.mark.parametrize(
+    ("extra", "said"),
+    [(["--scene", "x.toml"], "--task and --scene"), (["--policy", "changed"], "conservatively")],
+)
+def test_a_task_brings_its_own_cell_and_person(
+    extra: list[str], said: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["study", "--task", "tower", *extra]) == 2
     err = capsys.readouterr().err
-    assert "--task and --scene" in err and len(err.strip().splitlines()) == 1
+    assert said in err and len(err.strip().splitlines()) == 1
 
 
 @pytest.mark.slow

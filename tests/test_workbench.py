@@ -45,6 +45,26 @@ def taught_swap(bench: Workbench) -> None:
     bench.add_effect("moveObject", "zone ?to is not empty")
 
 
+def test_an_action_names_every_object_its_roles_were_demonstrated_with(
+    bench: Workbench,
+) -> None:
+    bench.load_scene(arranged(red="D"))
+    bench.demonstrate("moveObject", "red_block", "A", generalise=("obj", "from", "to"))
+    bench.load_scene(arranged(blue="M"))
+    view = bench.demonstrate("moveObject", "blue_block", "A")
+    assert [r.demonstrated for r in view.roles] == ["red_block, blue_block", "D, M", "A"]
+    assert bench.action("moveObject").action.demonstrations[-1].action == "moveObject"
+
+
+def test_a_demonstration_is_named_after_the_action_it_teaches(bench: Workbench) -> None:
+    bench.load_scene(arranged(red="D"))
+    bench.demonstrate("carry", "red_block", "A")
+    demo = bench.action("carry").action.demonstrations[0]
+    assert demo.action == "carry" and demo.label().startswith("(carry red_block D A)")
+    observed = next(e for e in bench.events if e.kind is EventKind.DEMONSTRATED)
+    assert observed.text.startswith("observed (carry red_block D A)")
+
+
 def test_teaching_shows_the_action_in_sentences_with_proposals(bench: Workbench) -> None:
     bench.load_scene(arranged(red="D"))
     view = bench.demonstrate("moveObject", "red_block", "A")

@@ -156,8 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
     # -- the paper ---------------------------------------------------------------------------
     study = sub.add_parser("study", help="the paper's four scenarios, end to end in the work cell")
     study.add_argument(
-        "--policy", choices=sorted(POLICY_NAMES), default="changed",
-        help=POLICY_HELP + " (default: changed, as in the paper)",
+        "--policy", choices=sorted(POLICY_NAMES),
+        help=POLICY_HELP + " (default: changed, as in the paper; a --task teaches conservatively)",
     )  # fmt: skip
     scene(study, "scene file with zones A, D, M; default: the paper's cell")
     study.add_argument(

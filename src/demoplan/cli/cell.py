@@ -94,9 +94,10 @@ def cmd_study(args: argparse.Namespace) -> int:
 
     if args.task is not None:
         return _task_study(args)
+    policy = args.policy or "changed"  # the paper's
     started = time.perf_counter()
     say(
-        f"The paper's four scenarios in the simulated work cell, '{args.policy}' policy. "
+        f"The paper's four scenarios in the simulated work cell, '{policy}' policy. "
         "Demonstrations are teleoperated by a scripted person; states come from the camera."
     )
     scene = load_scene(args.scene)
@@ -109,7 +110,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         result = run_study(
             scene,
             planner,
-            POLICIES[args.policy],
+            POLICIES[policy],
             report,
             on_event=lambda e: print_event(narrator, e),
             interference=not args.no_interference,
@@ -167,6 +168,11 @@ def _task_study(args: argparse.Namespace) -> int:
 
     if args.scene is not None:
         raise DemoplanError("a task brings its own cell: --task and --scene go without each other")
+    if args.policy is not None or args.no_interference:
+        raise DemoplanError(
+            "--policy and --no-interference are the paper's study's: a task's person teaches "
+            "conservatively and nobody interferes"
+        )
     task = TASKS[args.task]
     started = time.perf_counter()
     say(f"Task '{task.name}': {task.title}. Goal: {task.goal}.")

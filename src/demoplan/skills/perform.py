@@ -23,6 +23,10 @@ from demoplan.skills.keyframes import MoveSkill
 
 #: How far (m) a block carried to a stack clears the stack's top.
 STACK_CLEARANCE = 0.05
+#: The least height (m) the cup keeps above a grasp or a release when the arm reaches no
+#: higher, and the step (m) by which it tries lower.
+CLEARANCE = 0.03
+REACH_STEP = 0.02
 
 
 class Failure(Enum):
@@ -70,26 +74,31 @@ def perform_move(
     # block out of the arm's reach near its body: clearing the stack's top is enough there.
     above = skill.lower_height if below is None else min(skill.lower_height, STACK_CLEARANCE)
     carry = max(grasp[2] + skill.lift_height, release[2] + above)
+    # Every height above a block or a stack is one the arm may not reach near its body: each
+    # is tried, then lower, down to a clearance over what is below.
+    lowest = max(grasp[2], release[2]) + CLEARANCE
     try:
-        robot.move_ee(grasp + [0, 0, skill.approach_height], skill.carry_speed)
+        high = grasp[2] + skill.approach_height
+        _reach_up(robot, grasp[:2], high, grasp[2] + CLEARANCE, skill.carry_speed)
         robot.move_ee(grasp, skill.descent_speed)
         if robot.set_suction(True) != block.name:
             robot.set_suction(False)
-            robot.move_ee(grasp + [0, 0, skill.approach_height], skill.descent_speed)
+            _reach_up(robot, grasp[:2], high, grasp[2] + CLEARANCE, skill.descent_speed)
             robot.park()
             return MoveOutcome(Failure.GRASP, f"the cup did not catch {block.name}")
         robot.advance(0.1)
         held = block.name
-        robot.move_ee(np.array([*grasp[:2], carry]), skill.descent_speed, holding=held)
+        carry = _reach_up(robot, grasp[:2], carry, lowest, skill.descent_speed, held)
         if carrying is not None:
             carrying()
-        robot.move_ee(np.array([*release[:2], carry]), skill.carry_speed, holding=held)
+        _reach_up(robot, release[:2], carry, lowest, skill.carry_speed, held)
         early = robot.move_ee(release, skill.descent_speed, stop_on_contact=True, holding=held)
         robot.advance(0.1)
         robot.set_suction(False)
         robot.advance(0.2)
         here = robot.ee_pose().position
-        robot.move_ee(here + [0, 0, skill.retreat_height], skill.descent_speed)
+        _reach_up(robot, here[:2], here[2] + skill.retreat_height, here[2] + CLEARANCE,
+                  skill.descent_speed)  # fmt: skip
         robot.park()
         return MoveOutcome(set_down_early=early)
     except GraspLost as exc:
@@ -101,6 +110,29 @@ def perform_move(
     except MotionFailed as exc:
         _set_down_and_retreat(robot)
         return MoveOutcome(Failure.COLLISION, str(exc))
+
+
+def _reach_up(
+    robot: Robot,
+    xy: np.ndarray,
+    high: float,
+    low: float,
+    speed: float,
+    holding: str | None = None,
+) -> float:
+    """Bring the cup over `xy` at height `high`, or as high as the arm gets there, in steps of
+    `REACH_STEP` down to `low`; returns the height reached. Near the robot's body the arm's
+    top-down reach ends lower (measured: at (0.47, -0.22), over a 3-high stack, the approach
+    at 1.02 m was out of reach)."""
+    height = high
+    while True:
+        try:
+            robot.move_ee(np.array([xy[0], xy[1], height]), speed, holding=holding)
+            return height
+        except (MotionFailed, UnreachableTarget):
+            if height <= low:
+                raise
+            height = max(low, height - REACH_STEP)
 
 
 def _set_down_and_retreat(robot: Robot) -> None:

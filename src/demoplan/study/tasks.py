@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
-from demoplan.errors import LearningError
+from demoplan.errors import LearningError, ModelError
 from demoplan.execution.result import Outcome
 from demoplan.induction import Policy
 from demoplan.scene import Block, Scene, Zone, load_scene
@@ -70,13 +70,16 @@ def arranged(scene: Scene, arrangement: Mapping[str, str]) -> Scene:
     after the one it stands on."""
     zones = {z.name for z in scene.zones}
     size = {b.name: b.size for b in scene.blocks}
+    for name, under in arrangement.items():
+        if under not in zones and under not in arrangement:
+            raise ModelError(f"cannot put {name} on {under}: it is no zone and no block placed")
     placed: list[Block] = []
     pending = dict(arrangement)
     while pending:
         done = {b.name for b in placed}
         ready = [b for b, under in pending.items() if under in zones or under in done]
         if not ready:
-            raise LearningError(f"the arrangement {dict(arrangement)} stacks blocks in a loop")
+            raise ModelError(f"the arrangement {dict(arrangement)} stacks blocks in a loop")
         for name in sorted(ready):
             under = pending.pop(name)
             colour = name.removesuffix("_block")
@@ -115,13 +118,12 @@ class TaskStudy:
             if bench.library is not None:
                 bench.save(view.name)
 
-    def ask(self, record: TaskRecord, scene: Scene | None = None) -> TaskRecord:
-        """Set the cell out (the task's own start, or `scene`), ask for the goal, and run the
-        plan; accept a suggestion and try again when it is refused or fails."""
+    def ask(self, record: TaskRecord) -> TaskRecord:
+        """Set the cell out as the task starts, ask for the goal, and run the plan; accept a
+        suggestion and try again when it is refused or fails."""
         bench = self.bench
-        start = scene or self.task.scene
         for _ in range(MAX_FIXES + 1):
-            bench.load_scene(start)
+            bench.load_scene(self.task.scene)
             bench.set_goal(self.task.goal)
             result = bench.plan()
             if not result.solved:
@@ -153,10 +155,7 @@ class TaskStudy:
         if not fixes or len(record.accepted) >= MAX_FIXES:
             return False
         record.accepted.append(fixes[0].text)
-        self.bench.accept(fixes[0])
-        for name in self.bench.session.dirty.copy():
-            if self.bench.library is not None:
-                self.bench.save(name)
+        self.bench.accept(fixes[0])  # saved, when there is a library
         return True
 
 

@@ -57,7 +57,7 @@ DOMAIN_NAME = "workcell"
 @dataclass(frozen=True)
 class RoleView:
     role: str
-    #: The object it was in the demonstrations, and its type.
+    #: The objects it was in the demonstrations (in order, each once), and its type.
     demonstrated: str
     type: str
     generalised: bool
@@ -352,7 +352,8 @@ class Workbench:
             type_ = demo.objects[obj]
             lifted = role in action.lifted
             reads = f"any {type_}" if lifted else phrase(obj, demo.objects, self.vocabulary)
-            roles.append(RoleView(role, obj, type_, lifted, reads))
+            shown = dict.fromkeys(d.role_map[role] for d in action.demonstrations)
+            roles.append(RoleView(role, ", ".join(shown), type_, lifted, reads))
         return ActionView(
             name=saved.name,
             needs=tuple(needs),
