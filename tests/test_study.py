@@ -112,28 +112,35 @@ def test_a_block_put_on_an_off_centre_stack_lands_on_its_top_face(
     assert "(on green_block blue_block)" in {str(a) for a in eyes.percept().state}
 
 
+def moved_in_layout(
+    taught: Taught, scene: Scene, zones: tuple[Zone, ...], blocks: tuple[Block, ...],
+    block: str, target: str,
+) -> set[str]:  # fmt: skip
+    """The taught motion moves `block` onto zone `target` in a cell of other zones; returns
+    what the camera then sees."""
+    skill = taught.skill
+    assert skill is not None
+    layout = Scene(zones=zones, table=scene.table, cameras=scene.cameras)
+    with SimulatedCell(layout.with_blocks(*blocks)) as other:
+        eyes = other.camera_perceiver()
+        seen = eyes.observations_by_name()
+        outcome = perform_move(
+            other, skill, seen[block], layout.zone(target), layout.table.height,
+            list(seen.values()),
+        )  # fmt: skip
+        assert outcome.ok, outcome.detail
+        return {str(a) for a in eyes.percept().state}
+
+
 def test_a_block_near_the_robots_body_is_carried_onto_a_stack_within_reach(
     taught: Taught, scene: Scene
 ) -> None:
     """The demonstrated carry height plus a two-block stack is out of reach above (0.45, -0.21):
     measured, the arm stopped 26 mm short there."""
-    skill = taught.skill
-    assert skill is not None
-    layout = Scene(
-        zones=(Zone("P", 0.453, -0.205), Zone("Q", 0.468, -0.603)),
-        table=scene.table,
-        cameras=scene.cameras,
-    )
+    zones = (Zone("P", 0.453, -0.205), Zone("Q", 0.468, -0.603))
     blocks = (Block("red", zone="Q"), Block("blue", on="red_block"), Block("green", zone="P"))
-    with SimulatedCell(layout.with_blocks(*blocks)) as other:
-        eyes = other.camera_perceiver()
-        seen = eyes.observations_by_name()
-        outcome = perform_move(
-            other, skill, seen["green_block"], layout.zone("Q"), layout.table.height,
-            list(seen.values()),
-        )  # fmt: skip
-        assert outcome.ok, outcome.detail
-        assert "(on green_block blue_block)" in {str(a) for a in eyes.percept().state}
+    seen = moved_in_layout(taught, scene, zones, blocks, "green_block", "Q")
+    assert "(on green_block blue_block)" in seen
 
 
 def test_a_block_is_taken_off_a_high_stack_near_the_robots_body(
@@ -141,50 +148,20 @@ def test_a_block_is_taken_off_a_high_stack_near_the_robots_body(
 ) -> None:
     """Above a 3-high stack at (0.47, -0.22) the demonstrated approach is out of the arm's
     reach: the skill approaches as high as the arm gets there instead of failing."""
-    skill = taught.skill
-    assert skill is not None
-    layout = Scene(
-        zones=(Zone("B", 0.469, -0.215), Zone("A", 0.571, -0.421)),
-        table=scene.table,
-        cameras=scene.cameras,
-    )
+    zones = (Zone("B", 0.469, -0.215), Zone("A", 0.571, -0.421))
     blocks = (
         Block("green", zone="B"),
         Block("yellow", on="green_block"),
         Block("blue", on="yellow_block"),
     )
-    with SimulatedCell(layout.with_blocks(*blocks)) as other:
-        eyes = other.camera_perceiver()
-        seen = eyes.observations_by_name()
-        outcome = perform_move(
-            other, skill, seen["blue_block"], layout.zone("A"), layout.table.height,
-            list(seen.values()),
-        )  # fmt: skip
-        assert outcome.ok, outcome.detail
-        state = {str(a) for a in eyes.percept().state}
-        assert {"(at blue_block A)", "(on yellow_block green_block)"} <= state
+    seen = moved_in_layout(taught, scene, zones, blocks, "blue_block", "A")
+    assert {"(at blue_block A)", "(on yellow_block green_block)"} <= seen
 
 
 def test_the_skill_works_in_another_layout(taught: Taught, scene: Scene) -> None:
-    skill = taught.skill
-    assert skill is not None
-    layout = Scene(
-        zones=(Zone("P", 0.46, -0.66), Zone("Q", 0.70, -0.12)),
-        table=scene.table,
-        cameras=scene.cameras,
-    )
-    with SimulatedCell(layout.with_blocks(Block("purple", zone="P"))) as other:
-        eyes = other.camera_perceiver()
-        seen = eyes.observations_by_name()
-        assert perform_move(
-            other,
-            skill,
-            seen["purple_block"],
-            layout.zone("Q"),
-            layout.table.height,
-            list(seen.values()),
-        ).ok
-        assert "(at purple_block Q)" in {str(a) for a in eyes.percept().state}
+    zones = (Zone("P", 0.46, -0.66), Zone("Q", 0.70, -0.12))
+    seen = moved_in_layout(taught, scene, zones, (Block("purple", zone="P"),), "purple_block", "Q")
+    assert "(at purple_block Q)" in seen
 
 
 def executor(world: CellWorld, planner: Planner, taught: Taught) -> Executor:
