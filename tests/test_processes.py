@@ -212,7 +212,8 @@ def test_a_helper_and_all_it_started_end_when_its_parent_is_killed(
     assert wait_until(lambda: not tagged(tag), END_WITHIN), tagged(tag)
     # Nothing left behind in the caller's folder (the driver's output.sas) or in the helper's.
     assert list(tmp_path.iterdir()) == []
-    assert helper_folders() <= helpers_before
+    left = helper_folders() - helpers_before
+    assert not left, {str(p): sorted(x.name for x in p.iterdir()) for p in left if p.exists()}
 
 
 def helper_folders() -> set[Path]:

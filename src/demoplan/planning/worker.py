@@ -38,6 +38,8 @@ _START_TIMEOUT = 120.0
 #: Seconds a closed helper gets to finish on its own before it is killed.
 _CLOSE_TIMEOUT = 5.0
 _WORKDIR_PREFIX = "demoplan-helper-"
+#: How long (s) a helper ending on a signal waits for its killed children to be gone.
+_CHILDREN_END_WITHIN = 1.0
 
 
 def _send(stream: IO[bytes], message: Any) -> None:
@@ -99,6 +101,18 @@ def _remove(workdir: str | None) -> None:
     # Only a directory made for a helper: never what someone passed by hand.
     if workdir and os.path.basename(workdir).startswith(_WORKDIR_PREFIX):
         shutil.rmtree(workdir, ignore_errors=True)
+
+
+def _reap_children(seconds: float) -> None:
+    """Wait (at most `seconds`) until every child of this process has ended, and reap them."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return  # none left
+        if pid == 0:
+            time.sleep(0.005)
 
 
 class Worker:
@@ -205,6 +219,9 @@ def serve(spec: str, workdir: str | None = None) -> None:
         # SIGTERM: the caller has died. SIGALRM: a call ran past its bound, and the caller has
         # not ended it (stopped, hung). Either way: what the target started, then this process.
         processes.end_descendants()
+        # A killed search may still be writing into the working directory for a moment:
+        # remove it once the children are gone.
+        _reap_children(_CHILDREN_END_WITHIN)
         _remove(workdir)
         os._exit(128 + number)
 
