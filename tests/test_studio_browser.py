@@ -86,7 +86,7 @@ def taught_page(browser: Browser, taught: Studio) -> Iterator[Page]:
 
 
 def plan(page: Page, *facts: tuple[str, str]) -> None:
-    """Ask for a goal with the menus ("the [block] is on zone [Z]"), then Plan."""
+    """Ask for a goal with the menus ("the [block] is on [zone Z]"), then Plan."""
     page.get_by_role("tab", name="Ask").click()
     rows = page.locator("#goal-rows .q-select")
     expect(rows.first).to_be_visible()
@@ -94,7 +94,7 @@ def plan(page: Page, *facts: tuple[str, str]) -> None:
         page.get_by_role("button", name="+ fact").click()
     for i, (block, zone) in enumerate(facts):
         choose(page, rows.nth(2 * i), f"{block} block")
-        choose(page, rows.nth(2 * i + 1), zone)
+        choose(page, rows.nth(2 * i + 1), f"zone {zone}")
     page.get_by_role("button", name="Plan", exact=True).click()
 
 

@@ -112,6 +112,18 @@ async def test_facts_picked_from_the_menus_are_added_and_removed(user: User) -> 
     await user.should_see("Goal: the red block is on zone A", retries=100)
 
 
+async def test_a_block_can_be_asked_to_stand_on_another(user: User) -> None:
+    await user.should_see("Needs", retries=50)
+    user.find("…or say it").clear()
+    menus = [e for e in user.find(ui.select).elements if isinstance(e.options, dict)]
+    # The goal row's places: zones and the other blocks, as a person reads them.
+    where = [e for e in menus if {"zone A", "the blue block"} <= set(e.options.values())]
+    assert len(where) == 1, [e.options for e in menus]
+    where[0].set_value("blue_block")
+    user.find(marker="plan").click()
+    await user.should_see("Goal: the red block is on the blue block", retries=100)
+
+
 async def test_the_goal_view_starts_from_what_the_robot_sees(user: User) -> None:
     await user.should_see("No block on the table yet.", retries=50)
     user.find("Start from what the robot sees").click()

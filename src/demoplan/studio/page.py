@@ -505,7 +505,10 @@ class StudioPage:
     def _ask_panel(self) -> None:
         scene = self.session.scene
         self._blocks = [b.name for b in scene.blocks] or [f"{c}_block" for c in COLOURS]
-        self._supports = [z.name for z in scene.zones]
+        # What a block can be on: a zone, or another block (a tower's goal).
+        self._supports = {z.name: f"zone {z.name}" for z in scene.zones} | {
+            b: f"the {b.replace('_', ' ')}" for b in self._blocks
+        }
         self._goal_view()
         ui.label("…or pick the facts:").classes("text-sm")
         self.goal_box = ui.column().classes("w-full gap-1").props("id=goal-rows")
@@ -641,8 +644,8 @@ class StudioPage:
             block = ui.select(
                 {b: b.replace("_", " ") for b in self._blocks}, value=self._blocks[0]
             ).props("dense")
-            ui.label("is on zone")
-            where = ui.select(self._supports, value=self._supports[0]).props("dense")
+            ui.label("is on")
+            where = ui.select(self._supports, value=next(iter(self._supports))).props("dense")
             fact = (block, where)
             ui.button(icon="close", on_click=lambda: self._remove_goal_row(row, fact)).props(
                 "dense flat round size=sm aria-label='remove this fact'"
@@ -658,7 +661,10 @@ class StudioPage:
         text = (self.goal_text.value or "").strip()
         if text:
             return text
-        facts = [f"the {b.value.replace('_', ' ')} is on zone {w.value}" for b, w in self.goal_rows]
+        facts = [
+            f"the {b.value.replace('_', ' ')} is on {self._supports[w.value]}"
+            for b, w in self.goal_rows
+        ]
         return " and ".join(facts)
 
     def _plan(self, arranged: Mapping[str, str] | None = None) -> None:
