@@ -38,7 +38,7 @@ import numpy as np
 from demoplan.execution.cell import CellWorld
 from demoplan.execution.result import Outcome
 from demoplan.library import ActionLibrary
-from demoplan.planning import Planner, make_planner
+from demoplan.planning import Planner, make_planner, plan
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import Scene, Zone
 from demoplan.scene.model import REACHABLE_X, REACHABLE_Y, reachable
@@ -69,7 +69,8 @@ class TaskFigures:
     record: TaskRecord
     teach_wall: float
     outcomes: collections.Counter[str] = field(default_factory=collections.Counter)
-    lengths: list[tuple[int, int]] = field(default_factory=list)  # (plan, optimal)
+    #: (plan executed, fewest steps with the taught actions, fewest with any move)
+    lengths: list[tuple[int, int, int]] = field(default_factory=list)
     walls: list[float] = field(default_factory=list)
     first_failures: list[str] = field(default_factory=list)
 
@@ -112,11 +113,11 @@ def run_task(
     for i in range(layouts):
         scene, goal = random_layout(task, rng)
         began = time.perf_counter()
-        verdict, plan_length = episode(task, scene, goal, planner, folder)
+        verdict, (executed, shortest) = episode(task, scene, goal, planner, folder)
         out.walls.append(time.perf_counter() - began)
         out.outcomes[verdict] += 1
         if verdict == "success":
-            out.lengths.append((plan_length, optimal_length(scene, goal)))
+            out.lengths.append((executed, shortest, optimal_length(scene, goal)))
         elif len(out.first_failures) < 5:
             out.first_failures.append(f"{verdict}: {describe(scene)}")
         print(f"{task.name} layout {i + 1}/{layouts}: {verdict}", flush=True)
@@ -125,28 +126,33 @@ def run_task(
 
 def episode(
     task: CellTask, scene: Scene, goal: Supports, planner: Planner, folder: Path
-) -> tuple[str, int]:
+) -> tuple[str, tuple[int, int]]:
     """Perceive, plan with every taught action, execute; the verdict from the simulator."""
     with CellWorld(scene) as world:
         bench = Workbench(world, planner, ActionLibrary(folder, cell_vocabulary()))
         percept = bench.load_scene(scene)
         if supports_of(world.cell, scene) != start_of(scene):
-            return "the cell did not settle as laid out", 0
+            return "the cell did not settle as laid out", (0, 0)
         if not percept.complete:
-            return "perception: not every block seen", 0
+            return "perception: not every block seen", (0, 0)
         bench.set_goal(goal_sentences(goal))
+        task_now = bench.task()
+        # The fewest steps the taught actions allow, by Fast Downward's optimal search, beside
+        # the plan executed (the first good plan found, as the workbench plans by default).
+        shortest = plan(task_now, planner, optimal=True)
         result = bench.plan()
         if not result.solved or result.plan is None:
-            return "no plan", 0
+            return "no plan", (0, 0)
+        assert shortest.plan is not None
         execution = bench.execute()
         truth = supports_of(world.cell, scene)
         if all(truth.get(b) == under for b, under in goal.items()):
-            return "success", len(result.plan.steps)
+            return "success", (len(result.plan.steps), len(shortest.plan.steps))
         if execution.failure is not None:
-            return execution.failure.value, 0
+            return execution.failure.value, (0, 0)
         if execution.outcome is Outcome.SUCCESS:
-            return "perception error (believed reached)", 0
-        return execution.outcome.value, 0
+            return "perception error (believed reached)", (0, 0)
+        return execution.outcome.value, (0, 0)
 
 
 def goal_sentences(goal: Supports) -> str:
@@ -274,20 +280,22 @@ def markdown(args: argparse.Namespace, figures: dict[str, TaskFigures]) -> str:
         f"- Machine: {platform.platform()}; {cpu()}; Python {platform.python_version()}",
         "",
         "| task | actions taught | demonstrations | suggestions accepted | teaching wall s | "
-        "layouts | success | plan = optimal | plan / optimal (mean) | wall s per layout "
+        "layouts | success | executed plan = fewest steps the actions allow | executed / fewest "
+        "(mean) | fewest with the actions / fewest with any move (mean) | wall s per layout "
         "(median) | verdict |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for name, f in figures.items():
         total = sum(f.outcomes.values())
         actions = sorted({lesson.action for lesson in f.record.task.lessons})
-        optimal = sum(1 for p, o in f.lengths if p == o)
-        ratio = statistics.mean(p / o for p, o in f.lengths if o > 0) if f.lengths else 0.0
+        shortest = sum(1 for p, o, _ in f.lengths if p == o)
+        ratio = statistics.mean(p / o for p, o, _ in f.lengths if o > 0) if f.lengths else 0.0
+        reach = statistics.mean(o / b for _, o, b in f.lengths if b > 0) if f.lengths else 0.0
         lines.append(
             f"| {name}: {f.record.task.title} | {', '.join(actions)} | "
             f"{f.record.demonstrations} | {len(f.record.accepted)} | {f.teach_wall:.1f} | {total} | "
             f"{f.outcomes['success'] / max(1, total):.0%} ({f.outcomes['success']}/{total}) | "
-            f"{optimal}/{len(f.lengths)} | {ratio:.2f} | "
+            f"{shortest}/{len(f.lengths)} | {ratio:.2f} | {reach:.2f} | "
             f"{statistics.median(f.walls) if f.walls else 0:.1f} | "
             f"**{'PASS' if passed(f) else 'FAIL'}** |"
         )
@@ -305,9 +313,14 @@ def markdown(args: argparse.Namespace, figures: dict[str, TaskFigures]) -> str:
         "(teleoperated in the cell, conservative policy, every role generalised, colour "
         "generalised by two demonstrations of different colours), saved to a library, and every "
         "layout is then a new cell with a new workbench on that library: the camera's state, "
-        "Fast Downward with every taught action, the monitoring executor. The verdict and the "
-        "optimal length are this script's own (supports from the simulator's poses, a "
-        "breadth-first search), not the planner's or the perceiver's.",
+        "Fast Downward with every taught action (LAMA's first plan, the workbench's default), "
+        "the monitoring executor. The fewest steps the taught actions allow come from Fast "
+        "Downward's optimal search on the same task (`demoplan do --optimal` plans so); the "
+        "fewest with any move (a clear block onto an empty zone or a clear block) from this "
+        "script's breadth-first search, which the taught actions may not all allow: the "
+        "tower's stack starts from a zone and its unstack ends on one, so no action moves a "
+        "block from one block to another. The verdict is this script's own (supports from the "
+        "simulator's poses), not the perceiver's.",
         END,
     ]
     return "\n".join(lines)

@@ -10,9 +10,10 @@ import pytest
 from demoplan.cli import TASK_NAMES, main
 from demoplan.errors import ModelError
 from demoplan.execution.cell import CellWorld
+from demoplan.execution.result import Outcome
 from demoplan.execution.symbolic import SymbolicWorld
 from demoplan.planning import Planner
-from demoplan.study.tasks import TASKS, TaskOutcome, TaskStudy, arranged
+from demoplan.study.tasks import TASKS, TaskOutcome, TaskRecord, TaskStudy, arranged
 from demoplan.workbench import Workbench
 
 #: Each task's goal as the block → support it asks for.
@@ -57,6 +58,23 @@ def test_each_task_is_taught_and_reached_symbolically(name: str, planner: Planne
     final = supports(bench.perceive().state)
     assert all(final[b] == under for b, under in GOALS[name].items()), final
     assert {line.split()[0] for line in record.plan} == USED[name]
+
+
+def test_a_workbench_asked_for_the_fewest_steps_plans_them(planner: Planner) -> None:
+    """Sorting from a stack of three on A (green on red on blue): every block moves, and red
+    twice (blue, under it, must leave A first): 5 steps at the fewest, where the first good plan
+    found takes 7."""
+    task = TASKS["sort"]
+    bench = Workbench(SymbolicWorld(task.scene), planner, optimal=True)
+    TaskStudy(bench, task).teach(TaskRecord(task))
+    start = {"blue_block": "A", "yellow_block": "D", "red_block": "blue_block",
+             "green_block": "red_block"}  # fmt: skip
+    bench.load_scene(arranged(task.scene, start))
+    bench.set_goal(task.goal)
+    result = bench.plan()
+    assert result.solved and result.plan is not None
+    assert len(result.plan.steps) == 5, result.plan.steps
+    assert bench.execute().outcome is Outcome.SUCCESS
 
 
 def test_an_arrangement_that_stacks_in_a_loop_or_on_nothing_is_refused() -> None:

@@ -138,6 +138,11 @@ def build_parser() -> argparse.ArgumentParser:
         "goal", help="e.g. 'the red block is on zone A and the blue block is on zone D'"
     )
     do.add_argument("--dry-run", action="store_true", help="plan and show the plan only")
+    do.add_argument(
+        "--optimal", action="store_true",
+        help="plans of the fewest steps (an optimal search: slower on big cells); default: the "
+        "first good plan found",
+    )  # fmt: skip
     do.add_argument("--planner", default="fast-downward", help=PLANNER_HELP)
     scene(do)
     library(do)

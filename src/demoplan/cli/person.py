@@ -53,7 +53,7 @@ def library_of(args: argparse.Namespace) -> ActionLibrary:
 def _bench(
     args: argparse.Namespace, planner: Planner, world: Any, library: ActionLibrary
 ) -> Workbench:
-    bench = Workbench(world, planner, library)
+    bench = Workbench(world, planner, library, optimal=getattr(args, "optimal", False))
     for problem in bench.problems:
         err(f"warning: {problem} (this action is left out)")
     return bench

@@ -58,12 +58,15 @@ class Executor:
         evidence: Mapping[str, Sequence[Demonstration]],
         say: Callable[[str], None] = print,
         max_replans: int = 10,
+        optimal: bool = False,
     ) -> None:
         self.world = world
         self.planner = planner
         self.evidence = evidence
         self.say = say
         self.max_replans = max_replans
+        #: Replan with an optimal search (the fewest steps), as the first plan was.
+        self.optimal = optimal
 
     def start(self, task: Task, initial: Plan) -> Run:
         """A run of `initial`, which must be a plan the model validates for `task`."""
@@ -78,7 +81,7 @@ class Executor:
     ) -> Execution:
         """Execute `initial` (a plan validated for `task`) or a plan found now, to the end."""
         if initial is None:
-            found = plan(task, self.planner)
+            found = plan(task, self.planner, optimal=self.optimal)
             if not found.solved or found.plan is None:
                 return Execution(Outcome.NO_PLAN, explanation=explain(task))
             initial = found.plan
@@ -301,7 +304,7 @@ class Run:
             self._finish(Outcome.GOAL_NOT_REACHED, self.expected)
             return False
         result.replans += 1
-        found = plan(self.task, self.executor.planner)
+        found = plan(self.task, self.executor.planner, optimal=self.executor.optimal)
         if not found.solved or found.plan is None:
             result.explanation = explain(self.task)
             self._finish(Outcome.NO_PLAN, self.expected)

@@ -122,9 +122,13 @@ class Workbench:
         vocabulary: Vocabulary | None = None,
         policy: Policy = Policy.CHANGED,
         pictures: bool = False,
+        optimal: bool = False,
     ) -> None:
         self.world = world
         self.planner = planner
+        #: Plans of the fewest steps (an optimal search; slower on big cells) instead of the
+        #: first good plan found.
+        self.optimal = optimal
         self.vocabulary = vocabulary or cell_vocabulary()
         self.library = library
         self.policy = policy
@@ -548,7 +552,7 @@ class Workbench:
     def plan(self, percept: Percept | None = None) -> PlanResult:
         """Perceive, and plan with every action from what is seen to the goal."""
         task = self.task(percept)
-        result = plan(task, self.planner)
+        result = plan(task, self.planner, optimal=self.optimal)
         self.session.task, self.session.plan = task, result
         self.session.run = self.session.execution = None
         self.session.explanation = None
@@ -615,7 +619,9 @@ class Workbench:
         task = self.session.task
         if not result.solved or result.plan is None or task is None:
             raise DemoplanError("there is no plan to execute: set a goal the actions can reach")
-        executor = Executor(self.world, self.planner, self._evidence(), say=self.say)
+        executor = Executor(
+            self.world, self.planner, self._evidence(), say=self.say, optimal=self.optimal
+        )
         run = executor.start(task, result.plan)
         self.session.run = run
         self.session.fixes = []  # a new run: the last one's suggestions are gone
