@@ -259,6 +259,29 @@ sleeper.call(600, timeout=0.5)
         parent.communicate(timeout=30)
 
 
+@pytest.mark.parametrize("after", [i / 40 for i in range(1, 17)] + [1.5])
+def test_a_caller_killed_while_its_helper_starts_leaves_no_folder(
+    after: float, tmp_path: Path, tag: str
+) -> None:
+    """The caller dies (kill -9) at any moment of its helper's start: while the helper starts
+    Python, installs its handlers, makes its folder or imports a slow target. (A folder made
+    by the caller for a helper killed before its handlers were in place used to stay.)"""
+    (tmp_path / "slow_target.py").write_text("import time\ntime.sleep(5)\ndef f(x): return x\n")
+    script = f"""
+import os
+os.environ["PYTHONPATH"] = {str(tmp_path)!r}  # where the helper finds its target
+from demoplan.planning.worker import Worker
+Worker("slow_target:f", "a slow helper").start()
+"""
+    before = helper_folders()
+    parent = start([sys.executable, "-c", script], tag, cwd=tmp_path)
+    time.sleep(after)
+    parent.kill()
+    parent.communicate(timeout=30)
+    assert wait_until(lambda: not tagged(tag), END_WITHIN), tagged(tag)
+    assert helper_folders() <= before
+
+
 def not_started_yet(command: subprocess.Popen[str]) -> None:
     assert command.stderr is not None
     for line in command.stderr:

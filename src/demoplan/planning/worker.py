@@ -144,29 +144,29 @@ class Worker:
             return
         if self._process is not None:  # it died (or its starting thread ended): reap it
             self.close(kill=True)
-        # A working directory of its own: what an engine leaves there when it is killed (the
-        # Fast Downward driver's output.sas) goes with it, not into the caller's.
-        workdir = tempfile.mkdtemp(prefix=_WORKDIR_PREFIX)
+        # The helper makes a working directory of its own once it can remove it whatever ends
+        # it (what an engine leaves there when it is killed, the Fast Downward driver's
+        # output.sas, goes with it, not into the caller's): it starts in the temporary folder.
         try:
             process = processes.start(
-                [sys.executable, "-m", "demoplan.planning.worker", self._target, workdir],
+                [sys.executable, "-m", "demoplan.planning.worker", self._target],
                 on_parent_death=signal.SIGTERM,
                 stdin=subprocess.PIPE,
                 stdout=subprocess.PIPE,
                 stderr=subprocess.DEVNULL,
-                cwd=workdir,
+                cwd=tempfile.gettempdir(),
                 env=_environment(),
             )
         except (OSError, subprocess.SubprocessError) as exc:
-            _remove(workdir)
             raise PlanningError(f"{self._name} could not be started: {exc}") from None
-        self._process, self._workdir = process, workdir
-        self._reaper = weakref.finalize(self, _reap, process, False, workdir)
+        self._process, self._workdir = process, ""
+        self._reaper = weakref.finalize(self, _reap, process, False, "")
         # Wait until the helper has imported its target, so a call's timeout measures the call.
         assert process.stdout is not None
         try:
             ready, _, _ = select.select([process.stdout], [], [], _START_TIMEOUT)
-            if not ready or _receive(process.stdout) != ("ready",):
+            message = _receive(process.stdout) if ready else None
+            if not isinstance(message, tuple) or message[:1] != ("ready",):
                 raise EOFError
         except (EOFError, pickle.UnpicklingError):
             self.close(kill=True)
@@ -177,6 +177,9 @@ class Worker:
         except BaseException:  # interrupted while it starts: its "ready" would be taken for a reply
             self.close(kill=True)
             raise
+        self._workdir = str(message[1])
+        self._reaper.detach()
+        self._reaper = weakref.finalize(self, _reap, process, False, self._workdir)
 
     def call(self, request: Any, timeout: float | None) -> Any:
         self.start()
@@ -214,7 +217,9 @@ class Worker:
             _reap(process, kill, self._workdir)
 
 
-def serve(spec: str, workdir: str | None = None) -> None:
+def serve(spec: str) -> None:
+    workdir: str | None = None
+
     def end(number: int, frame: object) -> None:
         # SIGTERM: the caller has died. SIGALRM: a call ran past its bound, and the caller has
         # not ended it (stopped, hung). Either way: what the target started, then this process.
@@ -227,16 +232,24 @@ def serve(spec: str, workdir: str | None = None) -> None:
 
     signal.signal(signal.SIGTERM, end)
     signal.signal(signal.SIGALRM, end)
+    # Made only now, with the handlers in place, so whatever ends the helper removes it; the
+    # signals wait while it is made and named.
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGALRM})
+    workdir = tempfile.mkdtemp(prefix=_WORKDIR_PREFIX)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM, signal.SIGALRM})
+    os.chdir(workdir)
     # The protocol owns the real stdout; anything the target prints goes to stderr instead.
     protocol = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)
     requests = sys.stdin.buffer
     target = _target(spec)
-    _send(protocol, ("ready",))
+    _send(protocol, ("ready", workdir))
     while True:
         try:
             request, bound = _receive(requests)
         except EOFError:
+            os.chdir(tempfile.gettempdir())
+            _remove(workdir)
             return
         signal.setitimer(signal.ITIMER_REAL, bound or 0)
         try:
@@ -249,4 +262,4 @@ def serve(spec: str, workdir: str | None = None) -> None:
 
 
 if __name__ == "__main__":
-    serve(*sys.argv[1:3])
+    serve(sys.argv[1])
