@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 
 from demoplan.planning import FastDownward, Outcome, plan, processes
+from demoplan.planning.worker import _receive  # the helper protocol's own reader
 from helpers import rearrangement
 
 pytestmark = pytest.mark.skipif(
@@ -280,6 +281,21 @@ Worker("slow_target:f", "a slow helper").start()
     parent.communicate(timeout=30)
     assert wait_until(lambda: not tagged(tag), END_WITHIN), tagged(tag)
     assert helper_folders() <= before
+
+
+def test_a_helper_whose_caller_is_gone_removes_its_folder_itself() -> None:
+    """A dead caller closes the helper's input; the helper may see that before the signal of
+    the caller's death, and end on it: its folder must go then too (nobody else is left)."""
+    helper = subprocess.Popen(
+        [sys.executable, "-m", "demoplan.planning.worker", "time:sleep"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, cwd=tempfile.gettempdir(),
+    )  # fmt: skip
+    assert helper.stdin is not None and helper.stdout is not None
+    kind, folder = _receive(helper.stdout)
+    assert kind == "ready" and Path(folder).is_dir()
+    helper.stdin.close()  # as the caller's death does
+    assert helper.wait(timeout=30) == 0
+    assert not Path(folder).exists()
 
 
 def not_started_yet(command: subprocess.Popen[str]) -> None:
