@@ -283,6 +283,29 @@ Worker("slow_target:f", "a slow helper").start()
     assert helper_folders() <= before
 
 
+def test_a_helper_start_interrupted_leaves_no_folder(tmp_path: Path, tag: str) -> None:
+    """Ctrl-C while a helper imports its target: the helper has made its folder, which the
+    caller does not know yet; the helper is asked to end, and removes it."""
+    (tmp_path / "slow_target.py").write_text("import time\ntime.sleep(5)\ndef f(x): return x\n")
+    script = f"""
+import os, signal
+os.environ["PYTHONPATH"] = {str(tmp_path)!r}
+from demoplan.planning.worker import Worker
+signal.signal(signal.SIGALRM, signal.default_int_handler)  # a Ctrl-C in one second
+signal.setitimer(signal.ITIMER_REAL, 1.0)
+try:
+    Worker("slow_target:f", "a slow helper").start()
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+"""
+    before = helper_folders()
+    parent = start([sys.executable, "-c", script], tag, cwd=tmp_path)
+    out, _ = parent.communicate(timeout=60)
+    assert out == "interrupted\n"
+    assert wait_until(lambda: not tagged(tag), END_WITHIN), tagged(tag)
+    assert helper_folders() <= before
+
+
 def test_a_helper_whose_caller_is_gone_removes_its_folder_itself() -> None:
     """A dead caller closes the helper's input; the helper may see that before the signal of
     the caller's death, and end on it: its folder must go then too (nobody else is left)."""

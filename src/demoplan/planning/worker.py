@@ -169,17 +169,28 @@ class Worker:
             if not isinstance(message, tuple) or message[:1] != ("ready",):
                 raise EOFError
         except (EOFError, pickle.UnpicklingError):
-            self.close(kill=True)
+            self._end_starting()
             raise PlanningError(
                 f"{self._name} did not start; check the installation with: "
                 f"{sys.executable} -m demoplan.planning.worker {self._target}"
             ) from None
         except BaseException:  # interrupted while it starts: its "ready" would be taken for a reply
-            self.close(kill=True)
+            self._end_starting()
             raise
         self._workdir = str(message[1])
         self._reaper.detach()
         self._reaper = weakref.finalize(self, _reap, process, False, self._workdir)
+
+    def _end_starting(self) -> None:
+        """End a helper that has not said it is ready: first with SIGTERM, so it removes the
+        folder it may have made (this process does not know it yet), then by force."""
+        process = self._process
+        if process is not None and process.poll() is None:
+            with contextlib.suppress(OSError):
+                process.terminate()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                process.wait(timeout=_CLOSE_TIMEOUT)
+        self.close(kill=True)
 
     def call(self, request: Any, timeout: float | None) -> Any:
         self.start()
