@@ -12,9 +12,12 @@ from demoplan.errors import ModelError
 from demoplan.execution.cell import CellWorld
 from demoplan.execution.result import Outcome
 from demoplan.execution.symbolic import SymbolicWorld
+from demoplan.library import ActionLibrary
 from demoplan.planning import Planner
+from demoplan.scene import Scene
 from demoplan.study.tasks import TASKS, TaskOutcome, TaskRecord, TaskStudy, arranged
 from demoplan.workbench import Workbench
+from demoplan.world import cell_vocabulary
 
 #: Each task's goal as the block → support it asks for.
 GOALS = {
@@ -75,6 +78,47 @@ def test_a_workbench_asked_for_the_fewest_steps_plans_them(planner: Planner) -> 
     assert result.solved and result.plan is not None
     assert len(result.plan.steps) == 5, result.plan.steps
     assert bench.execute().outcome is Outcome.SUCCESS
+
+
+def scene_file(scene: Scene, path: Path) -> Path:
+    """The scene as a TOML file a person would write (zones, blocks, the overhead camera)."""
+    lines = [
+        "[table]",
+        f"center = {list(scene.table.center)}",
+        f"half_size = {list(scene.table.half_size)}",
+        f"height = {scene.table.height}",
+    ]
+    for z in scene.zones:
+        lines += ["[[zones]]", f'name = "{z.name}"', f"x = {z.x}", f"y = {z.y}"]
+    for b in scene.blocks:
+        where = f'zone = "{b.zone}"' if b.zone else f'on = "{b.on}"'
+        lines += ["[[blocks]]", f'colour = "{b.colour}"', where]
+    camera = scene.camera(scene.perception_camera)
+    lines += ["[[cameras]]", f'name = "{camera.name}"', f"pos = {list(camera.pos)}",
+              f"target = {list(camera.target)}", f"fovy = {camera.fovy}",
+              "[perception]", f'camera = "{camera.name}"']  # fmt: skip
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.slow
+def test_do_optimal_plans_the_fewest_steps_from_what_the_camera_sees(
+    planner: Planner, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    task = TASKS["sort"]
+    library = ActionLibrary(tmp_path / "library", cell_vocabulary())
+    TaskStudy(Workbench(SymbolicWorld(task.scene), planner, library), task).teach(TaskRecord(task))
+    start = {"blue_block": "A", "yellow_block": "D", "red_block": "blue_block",
+             "green_block": "red_block"}  # fmt: skip
+    scene = scene_file(arranged(task.scene, start), tmp_path / "start.toml")
+    steps = {}
+    for extra in ([], ["--optimal"]):
+        args = ["do", task.goal, "--scene", str(scene), "--library", str(tmp_path / "library")]
+        assert main([*args, "--dry-run", *extra]) == 0
+        out = capsys.readouterr().out
+        assert "the green block is on the red block; the red block is on the blue block" in out
+        steps[bool(extra)] = int(out.split("Plan: ")[1].split(" step")[0])
+    assert steps == {False: 7, True: 5}
 
 
 def test_an_arrangement_that_stacks_in_a_loop_or_on_nothing_is_refused() -> None:
