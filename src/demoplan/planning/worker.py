@@ -166,7 +166,7 @@ class Worker:
         try:
             ready, _, _ = select.select([process.stdout], [], [], _START_TIMEOUT)
             message = _receive(process.stdout) if ready else None
-            if not isinstance(message, tuple) or message[:1] != ("ready",):
+            if not isinstance(message, tuple) or len(message) != 2 or message[0] != "ready":
                 raise EOFError
         except (EOFError, pickle.UnpicklingError):
             self._end_starting()
