@@ -49,7 +49,8 @@ from demoplan.world import Atom, Domain, Literal, Problem, Task, cell_vocabulary
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from fault_injection import FaultyCamera, Intruder, Snatcher, SuctionCut, at_rest
-from perception import cpu, random_layout, write_section
+from perception import random_layout
+from report import cpu, write_section
 
 ROOT = Path(__file__).resolve().parents[1]
 START, END = "<!-- execution:start -->", "<!-- execution:end -->"

@@ -32,6 +32,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from demoplan.planning import make_planner  # noqa: E402
 from fuzz_corpus import FORMATS, Outcome, outcome_ok, random_case, run_case  # noqa: E402
+from report import write_section  # noqa: E402
 
 START, END = "<!-- fuzz:start -->", "<!-- fuzz:end -->"
 LOCATED = re.compile(r"^demoplan: error: .+?:\d+: ")
@@ -76,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     seconds = time.perf_counter() - started
     section = markdown(args, counts, problems, slowest, seconds)
     print(section)
-    write_section(args.output, section)
+    write_section(args.output, section, START, END)
     return 1 if problems else 0
 
 
@@ -162,17 +163,6 @@ def markdown(
         lines += ["", "Problems:", "", *[f"- {p}" for p in problems[:30]]]
     lines.append(END)
     return "\n".join(lines)
-
-
-def write_section(path: Path, section: str) -> None:
-    text = path.read_text() if path.exists() else "# Benchmarks\n"
-    if START in text and END in text:
-        head, rest = text.split(START, 1)
-        _, tail = rest.split(END, 1)
-        text = head + section + tail
-    else:
-        text = text.rstrip() + "\n\n" + section + "\n"
-    path.write_text(text)
 
 
 if __name__ == "__main__":

@@ -50,6 +50,7 @@ from demoplan.induction import learn_domain  # noqa: E402
 from demoplan.pddl import read_domain, read_task  # noqa: E402
 from demoplan.pddl.trajectories import read_trajectory  # noqa: E402
 from demoplan.world import Atom, Domain, Literal, Operator, Problem, Task, pos  # noqa: E402
+from report import write_section  # noqa: E402
 
 MB = 1_000_000
 #: Seconds the reader of `--before` may take on one file.
@@ -476,17 +477,6 @@ def learning_markdown(rows: list[Learning], args: argparse.Namespace) -> str:
         "<!-- learning:end -->",
     ]
     return "\n".join(lines)
-
-
-def write_section(path: Path, section: str, start: str, end: str) -> None:
-    text = path.read_text() if path.exists() else "# Benchmarks\n"
-    if start in text and end in text:
-        head, rest = text.split(start, 1)
-        _, tail = rest.split(end, 1)
-        text = head + section + tail
-    else:
-        text = text.rstrip() + "\n\n" + section + "\n"
-    path.write_text(text)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -46,6 +46,7 @@ from demoplan.scene import COLOURS, Block, Camera, Scene, Table, Zone, load_scen
 from demoplan.scene.model import REACHABLE_X, REACHABLE_Y, reachable
 from demoplan.world import cell_vocabulary
 from demoplan.world.model import Atom
+from report import cpu, write_section
 
 ROOT = Path(__file__).resolve().parents[1]
 START, END = "<!-- perception:start -->", "<!-- perception:end -->"
@@ -325,6 +326,16 @@ class ReplayCamera:
 # -- grading ----------------------------------------------------------------------------------
 
 
+def grade_frame(cell: SimulatedCell, scene: Scene, rng: np.random.Generator, tally: Tally) -> None:
+    """One frame of the cell as it is, read as it comes (no corruption), graded into `tally`
+    against the simulator's poses."""
+    frame = cell.frame(scene.perception_camera)
+    truth = true_state(scene, cell.block_poses())
+    percept, _ = perceive(scene, frame, None, rng)
+    tally.moved += truth != specified_state(scene)
+    tally.add(percept, truth, candidates(scene), scene)
+
+
 @dataclass
 class Tally:
     scenes: int = 0
@@ -445,12 +456,7 @@ def main() -> int:
                     blocks = random_blocks(rng, scene_layout, 0.0015, 3.0, 0.5, fewest=2)
                     scene = scene_layout.with_blocks(*blocks)
                     cell.reset(scene)
-                    frame = cell.frame(scene.perception_camera)
-                    truth = true_state(scene, cell.block_poses())
-                    percept, _ = perceive(scene, frame, None, rng)
-                    tally = tallies.setdefault(name, Tally())
-                    tally.moved += truth != specified_state(scene)
-                    tally.add(percept, truth, candidates(scene), scene)
+                    grade_frame(cell, scene, rng, tallies.setdefault(name, Tally()))
         progress(tallies)
 
     stuck = 0
@@ -462,17 +468,12 @@ def main() -> int:
                     scene = scene_layout.with_blocks(*random_blocks(rng, scene_layout))
                     cell.reset(scene)
                     stuck += not hover_arm(cell, scene, rng, hide=hide)
-                    frame = cell.frame(scene.perception_camera)
-                    truth = true_state(scene, cell.block_poses())
-                    percept, _ = perceive(scene, frame, None, rng)
-                    tally = tallies.setdefault(row, Tally())
-                    tally.moved += truth != specified_state(scene)
-                    tally.add(percept, truth, candidates(scene), scene)
+                    grade_frame(cell, scene, rng, tallies.setdefault(row, Tally()))
         progress(tallies)
 
     rtf, physics, ik = real_time_factor(paper, args.moves)
     section = report(args, tallies, renders, processing, stuck, (rtf, physics, ik))
-    write_section(args.output, section)
+    write_section(args.output, section, START, END)
     print(section)
     return 0
 
@@ -641,29 +642,6 @@ def real_time_factor(scene: Scene, moves: int) -> tuple[float, float, float]:
         wall = time.perf_counter() - started
         simulated = cell.time - started_sim
         return simulated / wall, cell.timing.physics / wall, cell.timing.ik / wall
-
-
-def cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return f"CPU: {line.split(':', 1)[1].strip()}"
-    except OSError:
-        pass
-    return f"CPU: {platform.processor() or 'unknown'}"
-
-
-def write_section(path: Path, section: str, start: str = START, end: str = END) -> None:
-    text = path.read_text() if path.exists() else "# Benchmarks\n"
-    if start in text and end in text:
-        before, rest = text.split(start, 1)
-        after = rest.split(end, 1)[1]
-        text = before + section + after
-    else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
-    tmp = path.with_name(f".{path.name}.partial")
-    tmp.write_text(text)
-    tmp.replace(path)
 
 
 if __name__ == "__main__":

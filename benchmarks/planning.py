@@ -54,6 +54,7 @@ from demoplan.world import (
     pos,
 )
 from demoplan.world.model import Atom
+from report import cpu, write_section
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SIZES = "2,3,4,5,6,8,10,15,20,30,40,50"
@@ -625,16 +626,6 @@ def cold_verdicts(rows: list[ColdRow]) -> list[Verdict]:
     return results
 
 
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def source_revision() -> str:
     try:
         head = subprocess.run(
@@ -738,8 +729,7 @@ def markdown(
         "",
         f"- Date (UTC): {started}",
         f"- Command: `{command_line()}`",
-        f"- Machine: {platform.platform()}; CPU: {cpu_model()}; {os.cpu_count()} cores; "
-        f"{load_note(loads)}",
+        f"- Machine: {platform.platform()}; {cpu()}; {os.cpu_count()} cores; {load_note(loads)}",
         f"- Python {platform.python_version()}; up-fast-downward {version('up-fast-downward')}; "
         f"pddl {version('pddl')}; demoplan {source_revision()}",
         f"- Planner: demoplan `{args.planner}` (one session for the whole run) against "
@@ -808,18 +798,6 @@ def markdown(
         END,
     ]
     return "\n".join(lines) + "\n"
-
-
-def write_section(path: Path, section: str) -> None:
-    text = path.read_text() if path.exists() else "# Benchmarks\n"
-    if START in text and END in text and text.index(START) < text.index(END):
-        before = text[: text.index(START)]
-        after = text[text.index(END) + len(END) :].removeprefix("\n")
-        text = before + section + after
-    else:
-        text = text.rstrip("\n") + "\n\n" + section
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text)
 
 
 def parse_sizes(text: str) -> list[int]:
@@ -898,7 +876,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     loads = (load_at_start, os.getloadavg()[0])
     for verdict in [*verdicts(rows), *cold_verdicts(cold)]:
         print(f"{'PASS' if verdict.passed else 'FAIL'}: {verdict.name} ({verdict.detail})")
-    write_section(args.output, markdown(rows, cold, args, args.sizes, started, loads))
+    write_section(args.output, markdown(rows, cold, args, args.sizes, started, loads), START, END)
     print(f"wrote {args.output}")
     return 0
 

@@ -39,7 +39,8 @@ from demoplan.scene import Block, Scene, load_scene
 from demoplan.skills import MoveSkill, perform_move
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from perception import cpu, random_layout, write_section
+from perception import random_layout
+from report import cpu, write_section
 
 ROOT = Path(__file__).resolve().parents[1]
 START, END = "<!-- stacking:start -->", "<!-- stacking:end -->"

@@ -39,7 +39,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from playwright.sync_api import Browser, Page, expect, sync_playwright  # noqa: E402
 
 from demoplan.scene.model import COLOURS, reachable  # noqa: E402
-from perception import cpu, write_section  # noqa: E402
+from report import cpu, write_section  # noqa: E402
 from studio_browser import CHROMIUM, FLAGS, Hands, Studio, teach_final_move  # noqa: E402
 
 START, END = "<!-- studio:start -->", "<!-- studio:end -->"

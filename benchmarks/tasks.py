@@ -47,7 +47,7 @@ from demoplan.workbench import Workbench
 from demoplan.world import cell_vocabulary
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from perception import cpu, write_section
+from report import cpu, write_section
 
 ROOT = Path(__file__).resolve().parents[1]
 START, END = "<!-- tasks:start -->", "<!-- tasks:end -->"

@@ -1,4 +1,5 @@
-"""Shared fixtures: one warm planner for the whole run, and the paper's work-cell values."""
+"""Shared fixtures: one warm planner for the whole run, and the paper's work cell (its values,
+the simulated cell, the cell as a world)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ from collections.abc import Iterator
 
 import pytest
 
+from demoplan.execution.cell import CellWorld
 from demoplan.planning import Planner, make_planner
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import Scene, load_scene
@@ -30,6 +32,13 @@ def vocab() -> Vocabulary:
 def scene() -> Scene:
     """The paper's cell layout."""
     return load_scene()
+
+
+@pytest.fixture(scope="module")
+def world(scene: Scene) -> Iterator[CellWorld]:
+    """The cell as a world (perceive, perform, demonstrate), one per test module."""
+    with CellWorld(scene) as w:
+        yield w
 
 
 @pytest.fixture(scope="module")

@@ -14,29 +14,10 @@ import pytest
 from demoplan.cli import build_parser, main
 from demoplan.pddl import domain_to_pddl, problem_to_pddl
 from demoplan.planning import Outcome, PlanResult
+from fuzz_corpus import SAM as TRAJECTORY
+from fuzz_corpus import SKELETON
+from fuzz_corpus import TRAJECTORY_PROBLEM as PROBLEM
 from helpers import rearrangement
-
-SKELETON = """(define (domain cell)
-  (:requirements :strips :typing :negative-preconditions)
-  (:types block zone)
-  (:predicates (at ?b - block ?z - zone) (empty ?z - zone))
-  (:action moveObject :parameters (?obj - block ?from - zone ?to - zone)))
-"""
-PROBLEM = """(define (problem p1) (:domain cell)
-  (:objects r g - block A D M - zone)
-  (:init (at r D) (at g A) (empty M))
-  (:goal (and (at r M))))
-"""
-TRAJECTORY = """((:init (at r D) (at g A) (empty M))
-(operator: (moveObject r D M))
-(:state (at r M) (at g A) (empty D))
-(operator: (moveObject g A M))
-(:transition_status failure)
-(:state (at r M) (at g A) (empty D))
-(operator: (moveObject g A D))
-(:state (at r M) (at g D) (empty A))
-)
-"""
 
 
 def learn_args(

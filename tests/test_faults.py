@@ -24,12 +24,6 @@ VOCAB = cell_vocabulary()
 
 
 @pytest.fixture(scope="module")
-def world(scene: Scene) -> Iterator[CellWorld]:
-    with CellWorld(scene) as w:
-        yield w
-
-
-@pytest.fixture(scope="module")
 def taught(world: CellWorld, scene: Scene) -> Taught:
     world.arrange(scene)
     done = world.demonstrate("red_block", "A", seed=4)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -25,12 +24,6 @@ from demoplan.world import Domain, Problem, Task, cell_vocabulary, pos
 
 pytestmark = pytest.mark.slow
 VOCAB = cell_vocabulary()
-
-
-@pytest.fixture(scope="module")
-def world(scene: Scene) -> Iterator[CellWorld]:
-    with CellWorld(scene) as w:
-        yield w
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,6 @@ off and onto other blocks."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import pytest
 
@@ -18,12 +16,6 @@ from demoplan.workbench import EventKind, Workbench
 from demoplan.world import neg, pos
 
 pytestmark = pytest.mark.slow
-
-
-@pytest.fixture(scope="module")
-def world(scene: Scene) -> Iterator[CellWorld]:
-    with CellWorld(scene) as w:
-        yield w
 
 
 def test_a_person_teleoperates_between_start_and_stop(
