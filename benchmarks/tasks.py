@@ -61,6 +61,14 @@ GOALS: dict[str, Supports] = {
         "green_block": "yellow_block",
     },
     "sort": {"red_block": "A", "blue_block": "B", "green_block": "D", "yellow_block": "M"},
+    "hanoi": {"blue_disc": "D", "green_disc": "blue_disc", "red_disc": "green_disc"},
+    "house": {"yellow_slab": "A", "red_block": "yellow_slab", "blue_roof": "red_block"},
+}
+#: What may stand on what, as this script knows the tasks: a disc only on a larger disc (the
+#: Tower of Hanoi's rule), nothing on a roof (the physics: it slides off the ridge).
+RULES = {
+    "hanoi": lambda block, under: under.shape.carries and block.size < under.size,
+    "house": lambda block, under: under.shape.carries,
 }
 
 
@@ -117,7 +125,7 @@ def run_task(
         out.walls.append(time.perf_counter() - began)
         out.outcomes[verdict] += 1
         if verdict == "success":
-            out.lengths.append((executed, shortest, optimal_length(scene, goal)))
+            out.lengths.append((executed, shortest, optimal_length(task, scene, goal)))
         elif len(out.first_failures) < 5:
             out.first_failures.append(f"{verdict}: {describe(scene)}")
         print(f"{task.name} layout {i + 1}/{layouts}: {verdict}", flush=True)
@@ -157,7 +165,7 @@ def episode(
 
 def goal_sentences(goal: Supports) -> str:
     def place(name: str) -> str:
-        return f"the {name.replace('_', ' ')}" if name.endswith("_block") else f"zone {name}"
+        return f"the {name.replace('_', ' ')}" if "_" in name else f"zone {name}"
 
     return " and ".join(f"{place(b)} is on {place(u)}" for b, u in goal.items())
 
@@ -183,6 +191,8 @@ def random_layout(task: CellTask, rng: np.random.Generator) -> tuple[Scene, Supp
             replace(layout, blocks=task.scene.blocks), {"red_block": red, "blue_block": blue}
         )
         return scene, {"red_block": blue, "blue_block": red}
+    if task.name in RULES:
+        return ruled_layout(task, layout, rng), GOALS[task.name]
     arrangement: Supports = {}
     heights = {z: 0 for z in names}
     tops: dict[str, str] = {}  # zone → the block on top of its stack
@@ -192,6 +202,28 @@ def random_layout(task: CellTask, rng: np.random.Generator) -> tuple[Scene, Supp
         arrangement[str(block)] = tops.get(zone, zone)
         tops[zone], heights[zone] = str(block), heights[zone] + 1
     return arranged(replace(layout, blocks=task.scene.blocks), arrangement), GOALS[task.name]
+
+
+def ruled_layout(task: CellTask, layout: Scene, rng: np.random.Generator) -> Scene:
+    """The task's blocks on random zones, stacked in an order its rule allows: each zone's
+    blocks go largest first (for the discs), a roof last."""
+    names = [z.name for z in layout.zones]
+    blocks = {b.name: b for b in task.scene.blocks}
+    allowed = RULES[task.name]
+    while True:
+        piles: dict[str, list[str]] = {z: [] for z in names}
+        for name in blocks:
+            piles[names[int(rng.integers(len(names)))]].append(name)
+        arrangement: Supports = {}
+        for zone, pile in piles.items():
+            pile.sort(key=lambda n: (not blocks[n].shape.carries, -blocks[n].size, n))
+            for below, above in zip([zone, *pile], pile, strict=False):
+                arrangement[above] = below
+        if all(
+            under not in blocks or allowed(blocks[b], blocks[under])
+            for b, under in arrangement.items()
+        ):
+            return arranged(replace(layout, blocks=task.scene.blocks), arrangement)
 
 
 def start_of(scene: Scene) -> Supports:
@@ -208,10 +240,14 @@ def describe(scene: Scene) -> str:
 def supports_of(cell: SimulatedCell, scene: Scene) -> Supports:
     """What each block stands on, from the simulator's poses alone."""
     poses = {name: position for name, (position, _) in cell.block_poses().items()}
+    # Each block's height and width, from the shape's proportions as this script knows them.
+    ratio = {"cube": 1.0, "slab": 0.3, "roof": 0.5, "disc": 0.35}
+    height = {b.name: b.size * ratio[b.shape.value] for b in scene.blocks}
+    width = {b.name: b.size for b in scene.blocks}
     out: Supports = {}
     for name, p in poses.items():
-        size = scene.block(name).size
-        if abs(p[2] - (scene.table.height + size / 2)) < size / 4:
+        h = height[name]
+        if abs(p[2] - (scene.table.height + h / 2)) < h / 4:
             zone = next(
                 (z.name for z in scene.zones
                  if max(abs(p[0] - z.x), abs(p[1] - z.y)) <= z.size / 2),
@@ -221,15 +257,20 @@ def supports_of(cell: SimulatedCell, scene: Scene) -> Supports:
                 out[name] = zone
             continue
         for other, q in poses.items():
-            level = abs(p[2] - q[2] - size) < size / 4
-            if other != name and level and max(abs(p[0] - q[0]), abs(p[1] - q[1])) < size / 2:
+            if other == name:
+                continue
+            level = abs(p[2] - q[2] - (h + height[other]) / 2) < min(h, height[other]) / 4
+            if level and max(abs(p[0] - q[0]), abs(p[1] - q[1])) < width[other] / 2:
                 out[name] = other
     return out
 
 
-def optimal_length(scene: Scene, goal: Supports) -> int:
-    """Fewest moves from the scene's start to the goal, by breadth-first search."""
+def optimal_length(task: CellTask, scene: Scene, goal: Supports) -> int:
+    """Fewest moves from the scene's start to the goal, by breadth-first search (within the
+    task's rule, where it has one)."""
     zones = [z.name for z in scene.zones]
+    blocks = {b.name: b for b in scene.blocks}
+    rule = RULES.get(task.name)
     start = tuple(sorted(start_of(scene).items()))
     seen = {start}
     frontier = collections.deque([(start, 0)])
@@ -239,6 +280,9 @@ def optimal_length(scene: Scene, goal: Supports) -> int:
         if all(supports.get(b) == u for b, u in goal.items()):
             return depth
         for moved in successors(supports, zones):
+            block, under = next((b, u) for b, u in moved.items() if supports[b] != u)
+            if rule is not None and under in blocks and not rule(blocks[block], blocks[under]):
+                continue
             key = tuple(sorted(moved.items()))
             if key not in seen:
                 seen.add(key)

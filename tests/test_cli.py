@@ -198,7 +198,7 @@ def test_goal_with_unknown_predicate_lists_known_ones(
     code, _, err = run(["plan", str(domain), str(problem)], capsys)
     assert (
         code == 2
-        and "unknown predicate 'on-top' in the goal; known: at, clear, empty, held, on" in err
+        and "unknown predicate 'on-top' in the goal; known: at, clear, cube, disc, empty, held, on, roof, slab, smaller" in err
     )
 
 

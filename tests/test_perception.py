@@ -184,13 +184,15 @@ def test_a_block_of_a_colour_the_scene_lacks_is_no_block_of_the_scene(
     ],
     ids=["black, no depth", "black, depth", "white, nothing hit"],
 )
-def test_a_blank_frame_tells_nothing_but_the_colours(
+def test_a_blank_frame_tells_nothing_but_what_each_block_is(
     cell: SimulatedCell, scene: Scene, blank: object
 ) -> None:
     cell.reset(scene)
     percept = perceive(scene, blank(cell.frame(scene.perception_camera)))  # type: ignore[operator]
     assert percept.unseen == {"red_block", "blue_block"}
-    assert facts(percept) == {"(red red_block)", "(blue blue_block)"}
+    assert facts(percept) == {
+        "(red red_block)", "(blue blue_block)", "(cube red_block)", "(cube blue_block)"
+    }
     decided = {
         a
         for a in cell_vocabulary().atoms_over(scene_objects(scene))

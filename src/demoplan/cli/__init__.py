@@ -23,7 +23,7 @@ from demoplan.errors import DemoplanError, RobotError
 
 POLICY_NAMES = ("changed", "conservative")
 #: The tasks of `study --task` (demoplan.study.tasks.TASKS), named here to keep `--help` fast.
-TASK_NAMES = ("sort", "swap", "tower")
+TASK_NAMES = ("hanoi", "house", "sort", "swap", "tower")
 PLANNER_HELP = (
     "fast-downward (default), fast-downward-inprocess, fast-downward-driver, or any "
     "unified-planning engine (e.g. pyperplan)"

@@ -20,7 +20,7 @@ from demoplan.errors import InputError
 from demoplan.files import write_atomically
 from demoplan.perception.observe import Observation
 from demoplan.robots.base import Robot
-from demoplan.scene.model import Zone
+from demoplan.scene.model import Shape, Zone
 from demoplan.world.model import State
 from demoplan.world.serialize import state_from_json, state_to_json
 
@@ -60,8 +60,8 @@ class Recording:
             "action": self.action,
             "before": state_to_json(self.before),
             "after": state_to_json(self.after),
-            "before_blocks": [asdict(o) for o in self.before_blocks],
-            "after_blocks": [asdict(o) for o in self.after_blocks],
+            "before_blocks": [_observation_data(o) for o in self.before_blocks],
+            "after_blocks": [_observation_data(o) for o in self.after_blocks],
             "zones": [asdict(z) for z in self.zones],
             "meta": self.meta,
         }
@@ -120,13 +120,13 @@ class Recording:
                 suction=arrays["suction"].astype(bool),
                 before=state_from_json(meta["before"]),
                 after=state_from_json(meta["after"]),
-                before_blocks=tuple(Observation(**o) for o in meta["before_blocks"]),
-                after_blocks=tuple(Observation(**o) for o in meta["after_blocks"]),
+                before_blocks=tuple(_observation(o) for o in meta["before_blocks"]),
+                after_blocks=tuple(_observation(o) for o in meta["after_blocks"]),
                 zones=tuple(Zone(**z) for z in meta["zones"]),
                 action=meta.get("action", "moveObject"),
                 meta=meta.get("meta", {}),
             )
-        except (KeyError, TypeError) as exc:
+        except (KeyError, TypeError, ValueError) as exc:
             raise InputError(path, None, f"the recording's metadata is incomplete: {exc}") from None
 
 
@@ -182,3 +182,12 @@ def recording_from(
         zones=tuple(zones),
         meta=dict(meta),
     )
+
+
+def _observation_data(obs: Observation) -> dict[str, Any]:
+    return {**asdict(obs), "shape": obs.shape.value if obs.shape is not None else None}
+
+
+def _observation(data: dict[str, Any]) -> Observation:
+    shape = data.get("shape")
+    return Observation(**{**data, "shape": Shape(shape) if shape is not None else None})

@@ -85,7 +85,7 @@ class ScriptedTeacher:
         grip = self.robot.ee_pose().position - top  # where the cup sits on the block
         self.reach(top + [0, 0, 0.12 + self.rng.uniform(0, 0.04)])
         self.pause()
-        above = np.array([at[0], at[1], table + support + block.size]) + grip
+        above = np.array([at[0], at[1], table + support + block.height]) + grip
         self.reach(above + [0, 0, 0.10 + self.rng.uniform(0, 0.03)])
         self.pause()
         self.reach(above + [0, 0, 0.003], precision=0.001, slow=True)

@@ -86,10 +86,8 @@ class CellWorld:
         return self.cell.time
 
     def arrange(self, scene: Scene) -> None:
-        if self._cell is not None and (
-            scene.zones != self._cell.scene.zones or scene.table != self._cell.scene.table
-        ):
-            self.close()  # another layout: another cell
+        if self._cell is not None and not self._cell.fits(scene):
+            self.close()  # another layout, or blocks of other shapes: another cell
         self.scene = scene
         self.cell.reset(scene)
         self.picture("the scene")

@@ -2,7 +2,8 @@
 
 What a step really does is decided here, not by the learned action: the robot picks the block
 up from the top of its stack and sets it down on whatever stands on the target — a block put on
-an occupied zone lands on the block already there, as it does in the physics. The state is seen
+an occupied zone lands on the block already there, as it does in the physics, and one put on a
+roof does not stay there. The state is seen
 completely. `demoplan scenarios` runs the paper's protocol in this world; its outcomes come from
 this model, which its output says.
 """
@@ -91,6 +92,11 @@ class SymbolicWorld:
         else:
             rest.block(target)  # refuses an unknown block
             top = _top_of(rest, [rest.block(target)])
+        if top is not None and not rest.block(top).shape.carries:
+            # Nothing stays on a roof's ridge: in the cell it slides off beside the roof. A
+            # scene has no place for a block beside another on a zone, so here it is back where
+            # it was picked up from; either way, it is not on the roof.
+            return Performed()
         moved = (
             replace(block, zone=target, on=None, offset=(0.0, 0.0))
             if top is None

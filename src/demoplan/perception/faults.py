@@ -88,7 +88,7 @@ def strangers(frame: Frame, observations: Sequence[Observation], scene: Scene) -
             & (points[:, 1] > y0 - half)
             & (points[:, 1] < y1 + half)
             # Only its own height: what shows under a raised block is something else.
-            & (height > obs.top - obs.size - MARGIN)
+            & (height > obs.top - obs.height - MARGIN)
         )
         points, height = points[~inside], height[~inside]
     found = set()

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
+from itertools import combinations
 
 import numpy as np
 
@@ -34,20 +35,19 @@ from demoplan.perception.space import (
     no_block_rests,
     possible_centres,
 )
-from demoplan.scene.model import Scene, Zone
-from demoplan.scene.state import scene_objects
-from demoplan.world.cell import COLOURS
+from demoplan.scene.model import MAX_STACK, Block, Scene, Shape, Zone
+from demoplan.scene.state import attribute_atoms, scene_objects
 from demoplan.world.model import Atom
 from demoplan.world.percept import Percept
 
-__all__ = ["Observation", "Percept", "levels", "scene_objects", "to_percept", "unreadable"]
+__all__ = ["Observation", "Percept", "bases", "scene_objects", "to_percept", "unreadable"]
 
 BLOCK_SIZE = 0.045
-#: A block rests at level k (1 = on the table) when its top is within this many block sizes
-#: of k sizes above the table.
+#: A block rests on a base (0 = the table) when its top is within this many heights of the
+#: scene's lowest block of the base plus its own height.
 LEVEL_TOLERANCE = 0.3
-#: Levels considered; above any stack the cell's arm can build.
-MAX_LEVEL = 8
+#: Stacks considered: up to this many blocks under a block (above any stack the arm builds).
+MAX_BELOW = MAX_STACK + 2
 
 Area = tuple[float, float, float, float]  # x0, x1, y0, y1 (m, robot frame)
 
@@ -71,13 +71,22 @@ class Observation:
     ceiling: float | None = None
     spread_x: float = 0.0
     spread_y: float = 0.0
+    #: Its height (the scene's record of it; a cube's is its size).
+    height: float = math.nan
+    #: What the frame shows of it, when it shows enough: its shape, and its footprint's width.
+    shape: Shape | None = None
+    width: float | None = None
+
+    def __post_init__(self) -> None:
+        if math.isnan(self.height):
+            object.__setattr__(self, "height", self.size)
 
     @property
     def highest(self) -> float:
-        """The highest its top can be: a block size above its lowest point, below free space."""
+        """The highest its top can be: its height above its lowest point, below free space."""
         bounds = [] if self.ceiling is None else [self.ceiling]
         if self.bottom is not None:
-            bounds.append(self.bottom + self.size)
+            bounds.append(self.bottom + self.height)
         return min(bounds, default=math.inf)
 
     @property
@@ -90,19 +99,57 @@ class Observation:
             self.y + self.spread_y,
         )
 
-    @property
-    def free_above(self) -> bool:
-        """Whether the space over its top is seen free, so nothing stands or holds on it."""
-        return self.ceiling is not None and self.ceiling <= self.top + self.size / 2
+    def free_above(self, least: float) -> bool:
+        """Whether the space over its top is seen free, so nothing (no block of the scene, whose
+        lowest is `least` high, and no suction cup) stands or holds on it."""
+        return self.ceiling is not None and self.ceiling <= self.top + least / 2
 
 
-def levels(obs: Observation, tolerance: float = LEVEL_TOLERANCE) -> tuple[int, ...]:
-    """The levels the block may rest at: those whose top height lies between the highest point
+#: Heights are compared in micrometres, as whole numbers: a base is the sum of the heights
+#: under a block, and the same sum must compare equal however it was added up.
+Micrometres = int
+
+
+def micrometres(metres: float) -> Micrometres:
+    return round(metres * 1e6)
+
+
+def stack_heights(scene: Scene, name: str) -> tuple[Micrometres, ...]:
+    """The heights at which a block's bottom may rest: the table (0), or the top of a stack of
+    other blocks of the scene, each able to carry one (no roof), at most `MAX_BELOW` of them."""
+    others = [micrometres(b.height) for b in scene.blocks if b.name != name and b.shape.carries]
+    sums = {
+        sum(below)
+        for count in range(min(len(others), MAX_BELOW) + 1)
+        for below in combinations(others, count)
+    }
+    return tuple(sorted(sums))
+
+
+def bases(
+    obs: Observation, scene: Scene, tolerance: float = LEVEL_TOLERANCE
+) -> tuple[Micrometres, ...]:
+    """The heights its bottom may rest at: those that put its top between the highest point
     seen of it and the highest its top can be. None fits: it is in the air."""
-    slack = tolerance * obs.size
+    slack = tolerance * _least_height(scene)
     return tuple(
-        k for k in range(1, MAX_LEVEL + 1) if obs.top - slack <= k * obs.size <= obs.highest + slack
+        base
+        for base in stack_heights(scene, obs.name)
+        if obs.top - slack <= base / 1e6 + obs.height <= obs.highest + slack
     )
+
+
+def _least_height(scene: Scene) -> float:
+    return min((b.height for b in scene.blocks), default=BLOCK_SIZE)
+
+
+def solid_width(block: Block) -> float:
+    """The width of the upright cylinder about its centre the block surely fills at every
+    height free space is looked for (`space.SLICES` of its height): its footprint, but for a
+    roof, whose sides slope in towards the ridge."""
+    if block.shape is Shape.ROOF:
+        return block.size * (1 - max(SLICES))
+    return block.size
 
 
 def to_percept(
@@ -156,8 +203,8 @@ def unreadable(scene: Scene, fault: str) -> Percept:
 class _Where:
     """What is known of where one block is."""
 
-    #: Levels it may rest at; empty: it rests nowhere (in the air).
-    levels: tuple[int, ...]
+    #: Heights (µm above the table) its bottom may rest at; empty: it rests nowhere (in the air).
+    bases: tuple[Micrometres, ...]
     #: Whether it is in the air; None when not known.
     held: bool | None
     #: Where its centre may be; None when anywhere.
@@ -165,10 +212,17 @@ class _Where:
     #: The block it rests on, when known.
     below: str | None = None
     seen: bool = True
+    #: The space over its top is seen free (no suction cup on it).
+    free_above: bool = False
 
     @property
-    def level(self) -> int | None:
-        return self.levels[0] if len(self.levels) == 1 and self.held is False else None
+    def base(self) -> Micrometres | None:
+        """The height its bottom rests at, when that is known and it is not held."""
+        return self.bases[0] if len(self.bases) == 1 and self.held is False else None
+
+    @property
+    def on_table(self) -> bool:
+        return self.base == 0
 
 
 @dataclass
@@ -181,7 +235,9 @@ class _Judge:
 
     def percept(self) -> Percept:
         names = [b.name for b in self.scene.blocks]
-        self.size = self.scene.blocks[0].size if self.scene.blocks else BLOCK_SIZE
+        self.blocks = {b.name: b for b in self.scene.blocks}
+        self.height = {b.name: micrometres(b.height) for b in self.scene.blocks}
+        self.least = _least_height(self.scene)
         self.table = self.scene.table.height
         self.narrowed: set[str] = set()
         self._locate(names)
@@ -191,6 +247,15 @@ class _Judge:
         unknown = frozenset(a for a, v in self.value.items() if v is None)
         return Percept(state, unknown, unseen)
 
+    def _size(self, name: str) -> float:
+        return self.blocks[name].size
+
+    def _solid(self, name: str) -> float:
+        return solid_width(self.blocks[name])
+
+    def _top(self, name: str, base: Micrometres) -> Micrometres:
+        return base + self.height[name]
+
     def _locate(self, names: list[str]) -> None:
         """Where each block of the scene may be: from its observation, or anywhere."""
         for obs in self.observations:
@@ -198,7 +263,7 @@ class _Judge:
                 self.where[obs.name] = self._from_observation(obs)
         for name in names:
             if name not in self.where:
-                self.where[name] = _Where(tuple(range(1, MAX_LEVEL + 1)), None, None, seen=False)
+                self.where[name] = _Where(stack_heights(self.scene, name), None, None, seen=False)
         self._find_supports()
         for name in names:
             if self._zone_undecided(name):
@@ -207,8 +272,7 @@ class _Judge:
     def _decide(self, names: list[str]) -> None:
         """Every atom over the scene's objects: true, false or unknown."""
         for block in self.scene.blocks:
-            for colour in COLOURS:
-                self.value[Atom(colour, (block.name,))] = colour == block.colour
+            self.value.update(attribute_atoms(block, self.scene))
             self.value[Atom("held", (block.name,))] = self.where[block.name].held
             for zone in self.scene.zones:
                 self.value[Atom("at", (block.name, zone.name))] = self._at(block.name, zone)
@@ -230,58 +294,66 @@ class _Judge:
     # -- where each block is -----------------------------------------------------------------
 
     def _from_observation(self, obs: Observation) -> _Where:
-        options = levels(obs)
+        options = bases(obs, self.scene)
+        free = obs.free_above(self.least)
         if not options:
             return _Where((), True, obs.area)
-        if len(options) > 1:
-            return _Where(options, None, obs.area)
-        if options == (1,):
-            return _Where(options, False, obs.area)
-        # At a resting height above the table: on a block, or held right there. Free space
-        # seen over its top (no suction cup) says it is not held; so will a block found under it.
-        return _Where(options, False if obs.free_above else None, obs.area)
+        return _Where(options, _held(options, free), obs.area, free_above=free)
+
+    def _rule_out_bases(self) -> bool:
+        """Drop the heights a block may rest at that no block can hold it at: none of them has
+        its top there with the block's centre over it. Returns whether any was dropped."""
+        dropped = False
+        for name, where in self.where.items():
+            if len(where.bases) < 2 or where.area is None:
+                continue
+            kept = tuple(b for b in where.bases if b == 0 or self._supports(name, b))
+            if kept and kept != where.bases:
+                where.bases, dropped = kept, True
+                where.held = _held(kept, where.free_above)
+        return dropped
 
     def _find_supports(self) -> None:
         """Which block each block above the table rests on.
 
         A block resting above the table rests on a block of the scene (the scene lists every
-        block), one level lower, with its centre over that block's top face. A block seen at
-        the level below with its centre within half a block of the upper centre is under it
-        (no other block fits there). Otherwise, when a single block of the scene can be under
-        it, that one is: at once if it is seen at the level below (the upper one touches it),
-        and if it is not seen, only when the upper block is known not to be held (it could be
-        in the air above nothing)."""
+        block) whose top is at its bottom, with its centre over that block's top face. A block
+        seen with its top there and its centre within half a footprint of the upper centre is
+        under it (no other block fits there). Otherwise, when a single block of the scene can
+        be under it, that one is: at once if it is seen with its top right there (the upper one
+        touches it), and if it is not seen, only when the upper block is known not to be held
+        (it could be in the air above nothing)."""
         puzzling: set[str] = set()
         changed = True
         while changed:
-            changed = False
+            changed = self._rule_out_bases()
             for name, where in self.where.items():
-                level = where.levels[0] if len(where.levels) == 1 else None
-                if level is None or level < 2 or where.below is not None or where.held is True:
+                base = where.bases[0] if len(where.bases) == 1 else None
+                if not base or where.below is not None or where.held is True:
                     continue
                 if name in puzzling:
                     continue
                 if any(w.below == name for w in self.where.values()):
                     where.held = False  # a block stands on it: no suction cup is on its top
-                under = self._sure_support(name, level)
+                under = self._sure_support(name, base)
                 if under is None:
                     # Narrower areas may show which block is under it.
-                    for other in [name, *self._supports(name, level)]:
+                    for other in [name, *self._supports(name, base)]:
                         self._narrow(other)
-                    under = self._sure_support(name, level) or self._only_support(name, level)
+                    under = self._sure_support(name, base) or self._only_support(name, base)
                 if under is not None:
                     below = self.where[under]
-                    if below.seen and below.levels == (level - 1,):
+                    if below.seen and below.bases == (base - self.height[under],):
                         where.below, where.held = under, False
                         if where.area is not None and below.area is not None:
                             # Its centre is over the lower block's top face.
-                            near = _grow(where.area, self.size / math.sqrt(2))
+                            near = _grow(where.area, self._size(under) / math.sqrt(2))
                             below.area = _intersect(below.area, near)
                         changed = True
                     elif where.held is False:
-                        self._put_under(under, name, level - 1)
+                        self._put_under(under, name, base - self.height[under])
                         changed = True
-                elif not self._supports(name, level):
+                elif not self._supports(name, base):
                     if where.held is None:
                         # At a resting height with nothing that could be under it: in the air.
                         self.where[name] = _Where((), True, where.area)
@@ -291,61 +363,73 @@ class _Judge:
                         puzzling.add(name)
                     changed = True
 
-    def _sure_support(self, name: str, level: int) -> str | None:
+    def _sure_support(self, name: str, base: Micrometres) -> str | None:
         upper = self.where[name]
         if upper.area is None:
             return None
         for other, w in self.where.items():
-            below = other != name and w.levels == (level - 1,) and w.held is not True
-            if below and w.area and _farthest(upper.area, w.area) < self.size / 2:
+            if other == name or w.held is True or not self.blocks[other].shape.carries:
+                continue
+            close = min(self._size(name), self._size(other)) / 2
+            level = w.bases == (base - self.height[other],)
+            if level and w.area and _farthest(upper.area, w.area) < close:
                 return other
         return None
 
-    def _only_support(self, name: str, level: int) -> str | None:
-        candidates = self._supports(name, level)
+    def _only_support(self, name: str, base: Micrometres) -> str | None:
+        candidates = self._supports(name, base)
         return candidates[0] if len(candidates) == 1 else None
 
-    def _supports(self, name: str, level: int) -> list[str]:
-        """The blocks that may be right under `name`, resting at `level` - 1."""
+    def _supports(self, name: str, base: Micrometres) -> list[str]:
+        """The blocks that may be right under `name`, with their top at `base`."""
         upper = self.where[name]
         result = []
         for other, w in self.where.items():
-            if other == name or (level - 1) not in w.levels or w.held is True:
+            if other == name or w.held is True or not self.blocks[other].shape.carries:
                 continue
-            if upper.area and w.area and not _overlap(upper.area, w.area, self.size):
+            if base - self.height[other] not in w.bases:
+                continue
+            if upper.area and w.area and not _overlap(upper.area, w.area, self._size(other)):
                 continue
             result.append(other)
         return result
 
-    def _put_under(self, lower: str, upper: str, level: int) -> None:
+    def _put_under(self, lower: str, upper: str, base: Micrometres) -> None:
         where = self.where[lower]
         above = self.where[upper]
         area = where.area
         if above.area is not None:
             # The upper block's centre of mass is over the lower one's top face.
-            reach = self.size / math.sqrt(2)
-            near = _grow(above.area, reach)
+            near = _grow(above.area, self._size(lower) / math.sqrt(2))
             area = near if area is None else _intersect(area, near)
-        self.where[lower] = _Where((level,), False, area, where.below, where.seen)
+        self.where[lower] = _Where((base,), False, area, where.below, where.seen)
         above.below = lower
 
+    def _standing(self, base: Micrometres, exclude: Iterable[str], width: float) -> list[Standing]:
+        """The blocks known to rest at `base`, but those excluded, as obstacles to a block
+        whose solid part is `width` wide."""
+        left_out = set(exclude)
+        return [
+            Standing(w.area, (self._solid(other) + width) / 2)
+            for other, w in self.where.items()
+            if other not in left_out and w.base == base and w.area is not None
+        ]
+
     def _narrow(self, name: str) -> None:
-        """Where a block at a known level can have its centre, less the centres that would put
-        it where the frame shows free space at that level, or into a block known to stand
-        beside it. Done once per block, and only where it decides something (it costs a look
-        at a few thousand points)."""
+        """Where a block resting at a known height can have its centre, less the centres that
+        would put it where the frame shows free space at that height, or into a block known to
+        stand beside it. Done once per block, and only where it decides something (it costs a
+        look at a few thousand points)."""
         where = self.where[name]
-        level = where.level
-        if level is None or where.area is None or name in self.narrowed:
+        base = where.base
+        if base is None or where.area is None or name in self.narrowed:
             return
         self.narrowed.add(name)
-        standing = [
-            Standing(w.area, self.size)
-            for other, w in self.where.items()
-            if other != name and w.level == level and w.area is not None
-        ]
-        heights = self.table + (level - 1 + np.array(SLICES)) * self.size
-        centres = possible_centres(self.space, where.area, heights, self.size, standing)
+        width = self._solid(name)
+        standing = self._standing(base, [name], width)
+        height = self.blocks[name].height
+        heights = self.table + base / 1e6 + np.array(SLICES) * height
+        centres = possible_centres(self.space, where.area, heights, width, standing)
         if len(centres):
             margin = STEP / math.sqrt(2)
             (x0, y0), (x1, y1) = centres.min(axis=0) - margin, centres.max(axis=0) + margin
@@ -353,7 +437,7 @@ class _Judge:
 
     def _zone_undecided(self, name: str) -> bool:
         where = self.where[name]
-        if where.level != 1 or where.area is None:
+        if not where.on_table or where.area is None:
             return False
         return any(_within(where.area, zone) is None for zone in self.scene.zones)
 
@@ -361,84 +445,94 @@ class _Judge:
 
     def _at(self, name: str, zone: Zone) -> bool | None:
         where = self.where[name]
-        if 1 not in where.levels:
+        if 0 not in where.bases:
             return False
         if where.area is None:
             return None
         inside = _within(where.area, zone)
         if inside is False:
             return False
-        if inside is True and where.level == 1:
+        if inside is True and where.on_table:
             return True
         return None
 
     def _on(self, name: str, other: str) -> bool | None:
-        if name == other:
+        if name == other or not self.blocks[other].shape.carries:
             return False
         upper, lower = self.where[name], self.where[other]
         if upper.below is not None:
             return upper.below == other
         # It rests on no block: it is in the air, or on the table.
-        if upper.held is True or all(k < 2 for k in upper.levels):
+        if upper.held is True or all(b == 0 for b in upper.bases):
             return False
-        # `other` cannot carry it: in the air (a suction cup on its top), at no level right
-        # under one it may rest at, or too far away.
-        if lower.held is True or not any(k - 1 in lower.levels for k in upper.levels):
+        # `other` cannot carry it: in the air (a suction cup on its top), with its top at no
+        # height this one may rest at, or too far away.
+        below = self.height[other]
+        if lower.held is True or not any(b - below in lower.bases for b in upper.bases):
             return False
-        if upper.area and lower.area and not _overlap(upper.area, lower.area, self.size):
+        if upper.area and lower.area and not _overlap(upper.area, lower.area, self._size(other)):
             return False
         return None
+
+    def _doubtful(self, atoms: list[Atom]) -> tuple[set[str], float, float]:
+        """The blocks the undecided atoms are about, and the smallest solid width and height
+        among them: free space is looked for where even the smallest of them would be."""
+        names = {a.args[0] for a in atoms}
+        width = min(self._solid(n) for n in names)
+        height = min(self.blocks[n].height for n in names)
+        return names, width, height
 
     def _look_at_zone(self, zone: Zone) -> None:
         """Decide the undecided `at(b, zone)` from the free space over the zone: when no block
         can rest there apart from those known to stand beside it, none of them is there."""
-        undecided = [a for a in self._atoms("at", zone.name, 1) if self.value[a] is None]
+        undecided = [a for a in self._atoms("at", zone.name) if self.value[a] is None]
         if not undecided:
             return
-        doubtful = {a.args[0] for a in undecided}
-        standing = [
-            Standing(w.area, self.size)
-            for name, w in self.where.items()
-            if w.level == 1 and w.area is not None and name not in doubtful
-        ]
+        doubtful, width, height = self._doubtful(undecided)
+        standing = self._standing(0, doubtful, width)
         half = zone.size / 2
         area = (zone.x - half, zone.x + half, zone.y - half, zone.y + half)
-        if no_block_rests(self.space, area, self.table, self.size, standing):
+        if no_block_rests(self.space, area, self.table, width, height, standing):
             for atom in undecided:
                 self.value[atom] = False
 
     def _look_on_top(self, name: str) -> None:
         """Decide the undecided `on(x, name)` from the free space over its top."""
         where = self.where[name]
-        undecided = [a for a in self._atoms("on", name, 1) if self.value[a] is None]
-        if not undecided or where.level is None or where.area is None:
+        undecided = [a for a in self._atoms("on", name) if self.value[a] is None]
+        if not undecided or where.base is None or where.area is None:
             return
-        doubtful = {a.args[0] for a in undecided}
-        standing = [
-            Standing(w.area, self.size)
-            for other, w in self.where.items()
-            if w.level == where.level + 1 and w.area is not None and other not in doubtful
-        ]
+        doubtful, width, height = self._doubtful(undecided)
+        top = self._top(name, where.base)
+        standing = self._standing(top, doubtful, width)
         # A block on it has its centre over its top face: within half a diagonal of its centre.
-        area = _grow(where.area, self.size / math.sqrt(2))
-        base = self.table + where.level * self.size
-        if no_block_rests(self.space, area, base, self.size, standing):
+        area = _grow(where.area, self._size(name) / math.sqrt(2))
+        if no_block_rests(self.space, area, self.table + top / 1e6, width, height, standing):
             for atom in undecided:
                 self.value[atom] = False
 
-    def _atoms(self, predicate: str, argument: str, position: int) -> list[Atom]:
-        if predicate == "at":
-            return [Atom("at", (b.name, argument)) for b in self.scene.blocks]
-        return [Atom("on", (b.name, argument)) for b in self.scene.blocks]
+    def _atoms(self, predicate: str, argument: str) -> list[Atom]:
+        return [Atom(predicate, (b.name, argument)) for b in self.scene.blocks]
 
     def _clear(self, name: str) -> bool | None:
         held = self.where[name].held
-        on_it = [self.value[a] for a in self._atoms("on", name, 1)]
+        on_it = [self.value[a] for a in self._atoms("on", name)]
         if held is True or any(v is True for v in on_it):
             return False
         if held is False and all(v is False for v in on_it):
             return True
         return None
+
+
+def _held(bases: tuple[Micrometres, ...], free_above: bool) -> bool | None:
+    """Whether a block seen is in the air, from the heights it may rest at: not when on the
+    table; above it, on a block or held right there, unless free space is seen over its top
+    (no suction cup; so will a block found under it)."""
+    if len(bases) > 1:
+        return None
+    if bases == (0,):
+        return False
+    return False if free_above else None
 
 
 def _none_of(values: Iterable[bool | None]) -> bool | None:
@@ -462,8 +556,9 @@ def _within(area: Area, zone: Zone) -> bool | None:
 
 
 def _overlap(a: Area, b: Area, size: float) -> bool:
-    """Whether a block with its centre in area `a` can rest on one with its centre in `b`: the
-    upper centre over the lower top face, within half a diagonal of the lower centre."""
+    """Whether a block with its centre in area `a` can rest on one of footprint `size` with its
+    centre in `b`: the upper centre over the lower top face, within half a diagonal of the
+    lower centre."""
     reach = size / math.sqrt(2)
     return (
         a[0] - reach < b[1] and b[0] - reach < a[1] and a[2] - reach < b[3] and b[2] - reach < a[3]

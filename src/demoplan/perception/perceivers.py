@@ -32,9 +32,15 @@ import numpy as np
 
 from demoplan.perception.camera import Camera, Frame
 from demoplan.perception.faults import frame_fault, strangers
-from demoplan.perception.observe import Observation, Percept, to_percept, unreadable
+from demoplan.perception.observe import (
+    Observation,
+    Percept,
+    solid_width,
+    to_percept,
+    unreadable,
+)
 from demoplan.perception.space import STEP, FrameSpace, FreeSpace, possible_centres
-from demoplan.scene.model import COLOURS, Scene
+from demoplan.scene.model import COLOURS, Block, Scene, Shape
 
 
 class Perceiver(Protocol):
@@ -61,7 +67,7 @@ class PosePerceiver:
         result = []
         for block in scene.blocks:
             position, _ = poses[block.name]
-            top = position[2] + block.size / 2 - scene.table.height
+            top = position[2] + block.height / 2 - scene.table.height
             result.append(
                 Observation(
                     block.name,
@@ -70,7 +76,10 @@ class PosePerceiver:
                     float(position[1]),
                     float(top),
                     block.size,
-                    float(top - block.size),
+                    float(top - block.height),
+                    height=block.height,
+                    shape=block.shape,
+                    width=block.size,
                 )
             )
         return result
@@ -167,17 +176,18 @@ class CameraPerceiver:
 
     def _observe(self, frame: Frame, space: FrameSpace) -> list[Observation]:
         found = []
+        least = min(b.height for b in self.scene.blocks) if self.scene.blocks else 0.045
         for blob in self._blobs(frame):
             obs = _measure(
-                blob, frame, space, self.scene.table.height, self._size(blob.colour),
+                blob, frame, space, self.scene.table.height, self._block(blob.colour), least,
                 self.FIT_TOLERANCE,
             )  # fmt: skip
             if obs is not None:
                 found.append(obs)
         return _without_collisions(found)
 
-    def _size(self, colour: str) -> float:
-        return next(b.size for b in self.scene.blocks if b.colour == colour)
+    def _block(self, colour: str) -> Block:
+        return next(b for b in self.scene.blocks if b.colour == colour)
 
     def _blobs(self, frame: Frame) -> list[_Blob]:
         """Per colour of the scene's blocks, the pixels of the block of that colour."""
@@ -226,7 +236,7 @@ class CameraPerceiver:
     ) -> _Blob:
         """The largest part of a colour's pixels, with the other parts that fit the same block
         (an occluder in front can cut a block in two)."""
-        size = self._size(colour)
+        size = self._block(colour).size
         rows, cols = parts[0]
         for more_rows, more_cols in parts[1:]:
             joined_rows = np.concatenate([rows, more_rows])
@@ -268,18 +278,27 @@ def _parts(rows: np.ndarray, cols: np.ndarray, least: int) -> list[tuple[np.ndar
 
 
 def _measure(
-    blob: _Blob, frame: Frame, space: FrameSpace, table: float, size: float, tolerance: float
+    blob: _Blob,
+    frame: Frame,
+    space: FrameSpace,
+    table: float,
+    block: Block,
+    least: float,
+    tolerance: float,
 ) -> Observation | None:
-    """One block's observation from its pixels, or None when they do not fit one block."""
+    """One block's observation from its pixels, or None when they do not fit the block of the
+    scene of that colour (taller than it, wider, or of another shape): `least` is the height of
+    the scene's lowest block."""
     found = _block_points(blob, frame, space)
     if found is None:
         return None
+    size = block.size
     points, jitter = found
     heights = points[:, 2] - table
     ranked = np.sort(heights)
     low, high = ranked[len(ranked) // 50], ranked[len(ranked) - 1 - len(ranked) // 50]
-    if high - low > size + tolerance + jitter:
-        return None  # taller than a block: pixels of another one are mixed in
+    if high - low > block.height + tolerance + jitter:
+        return None  # taller than the block: pixels of another one are mixed in
     upper = heights >= ranked[int(0.9 * (len(ranked) - 1))] - 0.006
     top = float(np.median(heights[upper]))
     # Low, not lowest: a few pixels of a block below with a near hue must not lower it.
@@ -292,13 +311,19 @@ def _measure(
         return None
     if max(region[2], region[3]) > 0.004:
         band = np.linspace(bottom + 0.003, max(top - 0.003, bottom + 0.003), 3)
-        region = _narrowed(region, space, table + band, size)
+        region = _narrowed(region, space, table + band, solid_width(block))
     x, y, spread_x, spread_y = region
     # The mean of points on its top face (or the top of a face) is over its footprint.
     column = points[upper, :2].mean(axis=0)
-    ceiling = _ceiling(space, column, table + top, size)
+    if block.shape is Shape.ROOF:
+        top = float(ranked[-1 - len(ranked) // 50])  # its ridge, not the middle of its slopes
+    ceiling = _ceiling(space, column, table + top, least)
+    free = ceiling is not None and ceiling <= table + top + least / 2
+    shape, width = _form(points[:, :2], heights, tolerance + jitter, free)
+    if shape is not None and shape is not block.shape:
+        return None  # the frame shows another shape than the scene's block of this colour
     return Observation(
-        f"{blob.colour}_block",
+        block.name,
         blob.colour,
         x,
         y,
@@ -308,6 +333,9 @@ def _measure(
         None if ceiling is None else ceiling - table,
         spread_x,
         spread_y,
+        height=block.height,
+        shape=shape,
+        width=width,
     )
 
 
@@ -471,10 +499,10 @@ def _narrowed(
 _ABOVE = np.arange(0.008, 0.0451, 0.008)
 
 
-def _ceiling(space: FreeSpace, column: np.ndarray, top: float, size: float) -> float | None:
+def _ceiling(space: FreeSpace, column: np.ndarray, top: float, least: float) -> float | None:
     """The lowest height (robot frame) from which the column over a block's top is seen free
-    all the way up to a block size higher; None when it is not."""
-    heights = top + _ABOVE * (size / 0.045)
+    all the way up to the height of the scene's lowest block higher; None when it is not."""
+    heights = top + _ABOVE * (least / 0.045)
     points = np.column_stack([np.full((len(heights), 2), column), heights])
     free = space.free(points)
     if not free[-1]:
@@ -497,13 +525,15 @@ def _without_collisions(observations: list[Observation]) -> list[Observation]:
 
 
 def _collide(a: Observation, b: Observation) -> bool:
-    """Whether two blocks seen would overlap: centres closer than 0.6 block, and more than half
-    a block of height in common."""
+    """Whether two blocks seen would overlap: centres closer than 0.6 of the narrower one, and
+    more than half the lower one's height of what they surely fill in common."""
     near = math.hypot(a.x - b.x, a.y - b.y) < 0.6 * min(a.size, b.size)
-    a_low = a.top - a.size
-    b_low = b.top - b.size
+    # What each surely fills: up to its top seen, down from where its bottom is at the highest
+    # (a block whose top is hidden under another one reaches higher than its top seen).
+    a_low = min(a.highest, a.top + a.height) - a.height
+    b_low = min(b.highest, b.top + b.height) - b.height
     shared = min(a.top, b.top) - max(a_low, b_low)
-    return near and shared > 0.5 * min(a.size, b.size)
+    return near and shared > 0.5 * min(a.height, b.height)
 
 
 #: OpenCV hues of the primaries red, green and blue.
@@ -546,3 +576,70 @@ def _over_table(points: np.ndarray, scene: Scene, margin: float = 0.1) -> np.nda
     return (np.abs(points[..., 0] - cx) <= hx + margin) & (
         np.abs(points[..., 1] - cy) <= hy + margin
     )
+
+
+def _form(
+    xy: np.ndarray, heights: np.ndarray, tolerance: float, free_above: bool
+) -> tuple[Shape | None, float | None]:
+    """The shape and footprint width one block's points show, or None for what they do not
+    show clearly.
+
+    Its top is the band of points within `_TOP_BAND` of its highest. A roof's top band is its
+    ridge, a thin strip with free space over it (under a block, the strip seen may be just the
+    upper edge of a side); every other shape's is its top face. The top face tells a shape only
+    when it is seen whole (its rectangle about square; a face half hidden behind a block on it
+    is not): a disc is as wide in every direction, a square face √2 times as wide across its
+    diagonal as across its sides. A flat face is a slab's
+    when the block's whole height, from the table, is low for its width, and a cube's when the
+    points seen of it already span most of its width in height."""
+    ranked = np.sort(heights)
+    top = ranked[-1 - len(ranked) // 50]
+    band = xy[heights >= top - _TOP_BAND].astype(np.float32)
+    if len(band) < _LEAST_RIDGE_POINTS:
+        return None, None
+    _, (a, b), _ = cv2.minAreaRect(band)
+    narrow, long = sorted((float(a), float(b)))
+    if narrow < _RIDGE_RATIO * long and long >= _LEAST_WIDTH and free_above:
+        _, (wa, wb), _ = cv2.minAreaRect(xy.astype(np.float32))
+        return Shape.ROOF, max(float(wa), float(wb))
+    if len(band) < _LEAST_TOP_POINTS or long < _LEAST_WIDTH or narrow < _SQUARE * long:
+        return None, None  # part of the face is hidden: neither its shape nor its width shows
+    # Across every direction, a disc is as wide as its diameter; a square face, from its side
+    # to its diagonal (√2 times as wide). Its middle may be hidden under a block on it: the
+    # extremes are at its rim.
+    low, high = _ends(band @ _DIRECTIONS)
+    widths = high - low
+    spread = float(widths.max() / widths.min())
+    if spread < _ROUND:
+        return Shape.DISC, float(np.median(widths))
+    if spread < _SQUARE_SPREAD:
+        return None, None
+    width = (narrow + long) / 2  # the rectangle of a square face is the face
+    seen_height = top - ranked[len(ranked) // 50]
+    if seen_height > _CUBE_RATIO * width:
+        return Shape.CUBE, width
+    if top < _SLAB_RATIO * width + tolerance:
+        return Shape.SLAB, width
+    return None, width
+
+
+#: The band (m) under a block's highest point taken as its top.
+_TOP_BAND = 0.0025
+_LEAST_TOP_POINTS = 20
+_LEAST_RIDGE_POINTS = 8
+#: A top band narrower than this share of its length is a ridge.
+_RIDGE_RATIO = 0.3
+#: A face's rectangle is seen whole when its sides are this close to equal, and at least
+#: this wide (m).
+_SQUARE = 0.88
+_LEAST_WIDTH = 0.015
+#: The widest over the narrowest a face is across every direction, at most for a disc (1) and
+#: at least for a square (√2).
+_ROUND = 1.15
+_SQUARE_SPREAD = 1.25
+_DIRECTIONS = np.stack(
+    [np.cos(np.deg2rad(np.arange(0, 180, 5))), np.sin(np.deg2rad(np.arange(0, 180, 5)))]
+).astype(np.float32)
+#: Height over width above which a block is a cube; below which, from the table, a slab.
+_CUBE_RATIO = 0.6
+_SLAB_RATIO = 0.45

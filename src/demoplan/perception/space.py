@@ -126,7 +126,7 @@ class Standing:
 
 #: Grid step (m) of the centres and test points.
 STEP = 0.004
-#: Heights inside a level, as fractions of the block size, at which free space is looked for.
+#: Heights inside a block, as fractions of its height, at which free space is looked for.
 SLICES = (0.3, 0.55, 0.8)
 
 
@@ -134,13 +134,15 @@ def no_block_rests(
     space: FreeSpace,
     area: tuple[float, float, float, float],
     base: float,
-    size: float,
+    width: float,
+    height: float,
     standing: Sequence[Standing] = (),
 ) -> bool:
-    """Whether no block (a cube of `size`, turned any way) can rest with its bottom at `base`
-    (m, robot frame) and its centre in `area` (x0, x1, y0, y1)."""
-    heights = base + np.array(SLICES) * size
-    return len(possible_centres(space, area, heights, size, standing)) == 0
+    """Whether no block filling an upright cylinder `width` wide and `height` high (a cube of
+    that size, turned any way, fills one) can rest with its bottom at `base` (m, robot frame)
+    and its centre in `area` (x0, x1, y0, y1)."""
+    heights = base + np.array(SLICES) * height
+    return len(possible_centres(space, area, heights, width, standing)) == 0
 
 
 def possible_centres(

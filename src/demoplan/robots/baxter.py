@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from demoplan.robots.assets import baxter_xml
-from demoplan.scene.model import COLOURS, Camera, Scene
+from demoplan.scene.model import COLOURS, Block, Camera, Scene, Shape
 
 RIGHT_JOINTS = ("right_s0", "right_s1", "right_e0", "right_e1", "right_w0", "right_w1", "right_w2")
 LEFT_JOINTS = tuple(j.replace("right_", "left_") for j in RIGHT_JOINTS)
@@ -38,12 +38,12 @@ SUCTION_SITE = "suction_site"
 BLOCK_MASS = 0.1
 
 
-def block_body(name: str) -> str:
-    return f"block_{name}"
+def block_body(colour: str) -> str:
+    return f"block_{colour}"
 
 
-def weld_name(name: str) -> str:
-    return f"suction_{name}"
+def weld_name(colour: str) -> str:
+    return f"suction_{colour}"
 
 
 def robot_spec(for_ik: bool = False) -> mujoco.MjSpec:
@@ -121,8 +121,8 @@ def _add_suction_cup(spec: mujoco.MjSpec) -> None:
 
 
 def cell_spec(scene: Scene, colours: Sequence[str] = tuple(COLOURS)) -> mujoco.MjSpec:
-    """The robot, the scene's table, zones and cameras, and one block of each colour (sized as
-    in the scene, where it has that block). Where blocks start is set by the simulator."""
+    """The robot, the scene's table, zones and cameras, and one block of each colour (shaped and
+    sized as in the scene, where it has that block; a cube otherwise). Where blocks start is set by the simulator."""
     spec = robot_spec()
     spec.modelname = "demoplan_cell"
     spec.option.timestep = 0.002
@@ -156,9 +156,9 @@ def cell_spec(scene: Scene, colours: Sequence[str] = tuple(COLOURS)) -> mujoco.M
         rgba=[0.15, 0.15, 0.15, 1],
     )  # fmt: skip
     _add_table(spec, scene)
-    sizes = {b.colour: b.size for b in scene.blocks}
+    blocks = {b.colour: b for b in scene.blocks}
     for colour in colours:
-        _add_block(spec, scene, colour, sizes.get(colour, 0.045))
+        _add_block(spec, scene, blocks.get(colour, Block(colour)))
     for camera in scene.cameras:
         if not camera.wrist:
             _add_camera(spec, camera)
@@ -190,19 +190,33 @@ def _add_table(spec: mujoco.MjSpec, scene: Scene) -> None:
         )  # fmt: skip
 
 
-def _add_block(spec: mujoco.MjSpec, scene: Scene, colour: str, size: float) -> None:
-    name = f"{colour}_block"
-    half = size / 2
-    body = spec.worldbody.add_body(name=block_body(name), pos=[0, 0, scene.table.height + half])
-    body.add_freejoint(name=f"{block_body(name)}_free")
-    body.add_geom(
-        name=block_body(name), type=mujoco.mjtGeom.mjGEOM_BOX, size=[half] * 3,
-        rgba=[*COLOURS[colour], 1.0], mass=BLOCK_MASS, friction=[0.8, 0.005, 0.0001],
-        condim=4, material="matte",
-    )  # fmt: skip
+def _add_block(spec: mujoco.MjSpec, scene: Scene, block: Block) -> None:
+    """A block's body (named after its colour: the cell has one block of each colour), its
+    geometry by shape, and an inactive weld to the cup. The body's origin is the middle of the
+    block's bounding box, so its top is half its height above the origin for every shape."""
+    body_name = block_body(block.colour)
+    half, up = block.size / 2, block.height / 2
+    body = spec.worldbody.add_body(name=body_name, pos=[0, 0, scene.table.height + up])
+    body.add_freejoint(name=f"{body_name}_free")
+    geom = {
+        "name": body_name, "rgba": [*COLOURS[block.colour], 1.0], "mass": BLOCK_MASS,
+        "friction": [0.8, 0.005, 0.0001], "condim": 4, "material": "matte",
+    }  # fmt: skip
+    if block.shape is Shape.DISC:
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[half, up, 0], **geom)
+    elif block.shape is Shape.ROOF:
+        # A triangular prism, the ridge along the body's x axis: a convex mesh of 6 vertices.
+        mesh = f"{body_name}_prism"
+        spec.add_mesh(
+            name=mesh,
+            uservert=[v for x in (-half, half) for v in (x, -half, -up, x, half, -up, x, 0.0, up)],
+        )
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh, **geom)
+    else:
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[half, half, up], **geom)
     weld = spec.add_equality(
-        name=weld_name(name), type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY,
-        name1="suction_cup", name2=block_body(name),
+        name=weld_name(block.colour), type=mujoco.mjtEq.mjEQ_WELD,
+        objtype=mujoco.mjtObj.mjOBJ_BODY, name1="suction_cup", name2=body_name,
     )  # fmt: skip
     weld.active = False
     # The default data puts the weld anchor at (0, 1, 0); start from an identity relative pose.

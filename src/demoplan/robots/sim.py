@@ -1,8 +1,9 @@
 """The simulated work cell: MuJoCo physics, mink inverse kinematics at 50 Hz, position servos,
 suction by weld, offscreen cameras. Implements `Robot`.
 
-Every colour of the palette has a block in the model; blocks a scene does not use wait on a
-shelf behind the robot, so switching scenes with the same zones needs no rebuild.
+Every colour of the palette has a block in the model, shaped as the scene it was built for says
+(a cube where it has no block of that colour); blocks a scene does not use wait on a shelf behind
+the robot, so switching scenes with the same zones and block shapes needs no rebuild.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from demoplan.robots.base import (
     UnreachableTarget,
     Workspace,
 )
-from demoplan.scene.model import COLOURS, REACHABLE_X, REACHABLE_Y, Block, Scene
+from demoplan.scene.model import COLOURS, REACHABLE_X, REACHABLE_Y, Block, Scene, colour_of
 
 if TYPE_CHECKING:
     import mink
@@ -93,11 +94,16 @@ class SimulatedCell:
         self._left_servo = np.array([m.actuator(f"{j}_servo").id for j in baxter.LEFT_JOINTS])
         self._site = m.site(baxter.SUCTION_SITE).id
         self._cup = m.body("suction_cup").id
-        self._blocks = {f"{c}_block": m.body(baxter.block_body(f"{c}_block")).id for c in COLOURS}
-        self._free = {
-            name: m.joint(f"{baxter.block_body(name)}_free").qposadr[0] for name in self._blocks
+        #: Per colour: the block's body, its free joint's address, its weld and its geom.
+        self._blocks = {c: m.body(baxter.block_body(c)).id for c in COLOURS}
+        self._free = {c: m.joint(f"{baxter.block_body(c)}_free").qposadr[0] for c in COLOURS}
+        self._welds = {c: m.equality(baxter.weld_name(c)).id for c in COLOURS}
+        self._geoms = {c: m.geom(baxter.block_body(c)).id for c in COLOURS}
+        built = {b.colour: b for b in self.scene.blocks}
+        self._built = {
+            c: (built[c].shape, built[c].size) if c in built else (Block(c).shape, Block(c).size)
+            for c in COLOURS
         }
-        self._welds = {name: m.equality(baxter.weld_name(name)).id for name in self._blocks}
         self._substeps = round(CONTROL_DT / m.opt.timestep)
         self._torque = m.actuator_forcerange[self._arm_servo, 1]
 
@@ -143,10 +149,10 @@ class SimulatedCell:
 
         from demoplan.robots import baxter
 
-        if scene.zones != self.scene.zones or scene.table != self.scene.table:
+        if not self.fits(scene):
             raise ModelError(
-                "this cell was built for another table and zones; build a new SimulatedCell "
-                "for this layout"
+                "this cell was built for another table, zones or block shapes; build a new "
+                "SimulatedCell for this layout"
             )
         self.scene = scene
         m, d = self.model, self.data
@@ -158,16 +164,17 @@ class SimulatedCell:
         d.eq_active[:] = 0
         self.held = None
         shelf = 0
-        for name in self._blocks:
-            adr = self._free[name]
-            used = any(b.name == name for b in scene.blocks)
+        placed = {b.colour: b for b in scene.blocks}
+        for colour in self._blocks:
+            adr = self._free[colour]
+            used = colour in placed
             # Blocks the scene does not use wait, invisible, on the shelf.
-            m.geom_rgba[m.geom(baxter.block_body(name)).id, 3] = 1.0 if used else 0.0
+            m.geom_rgba[self._geoms[colour], 3] = 1.0 if used else 0.0
             yaw = 0.0
             if used:
-                block = scene.block(name)
+                block = placed[colour]
                 x, y = self._resting_xy(scene, block)
-                z = scene.table.height + (scene.level_of(block) - 0.5) * block.size
+                z = scene.table.height + self._base(scene, block) + block.height / 2
                 d.qpos[adr : adr + 3] = [x, y, z]
                 yaw = np.deg2rad(block.yaw)
             else:
@@ -180,6 +187,24 @@ class SimulatedCell:
         self.ee_target = d.site_xpos[self._site].copy()
         self._frame.set_target(self._se3(self.ee_target))
         self.advance(0.2)  # let blocks settle on their supports
+
+    def fits(self, scene: Scene) -> bool:
+        """Whether this cell, as built, can hold the scene: the same table and zones, and each
+        of its blocks of the shape and size the cell's block of that colour has."""
+        return (
+            scene.zones == self.scene.zones
+            and scene.table == self.scene.table
+            and all(self._built[b.colour] == (b.shape, b.size) for b in scene.blocks)
+        )
+
+    @staticmethod
+    def _base(scene: Scene, block: Block) -> float:
+        """How high above the table a block's bottom is: the heights of the stack under it."""
+        base = 0.0
+        while block.on is not None:
+            block = scene.block(block.on)
+            base += block.height
+        return base
 
     @staticmethod
     def _resting_xy(scene: Scene, block: Block) -> tuple[float, float]:
@@ -202,11 +227,12 @@ class SimulatedCell:
 
     def block_poses(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Positions and orientations (quaternions) of the scene's blocks: the ground truth."""
-        names = {b.name for b in self.scene.blocks}
         return {
-            name: (self.data.xpos[body].copy(), self.data.xquat[body].copy())
-            for name, body in self._blocks.items()
-            if name in names
+            b.name: (
+                self.data.xpos[self._blocks[b.colour]].copy(),
+                self.data.xquat[self._blocks[b.colour]].copy(),
+            )
+            for b in self.scene.blocks
         }
 
     # -- control -------------------------------------------------------------------------
@@ -299,17 +325,22 @@ class SimulatedCell:
         not changed."""
         import mujoco
 
-        size = self.scene.block(name).size
+        from demoplan.robots import baxter
+
+        block = self.scene.block(name)
         if z is None:
+            heights = {b.name: b.height for b in self.scene.blocks}
+            reach = (block.size + max(b.size for b in self.scene.blocks)) / 2
             others = [
-                p[2] + size / 2
+                p[2] + heights[other] / 2
                 for other, (p, _) in self.block_poses().items()
-                if other != name and abs(p[0] - x) < size and abs(p[1] - y) < size
+                if other != name and abs(p[0] - x) < reach and abs(p[1] - y) < reach
             ]
-            z = max([self.scene.table.height, *others]) + size / 2 + 0.001
-        adr = self._free[name]
+            z = max([self.scene.table.height, *others]) + block.height / 2 + 0.001
+        adr = self._free[block.colour]
         self.data.qpos[adr : adr + 7] = [x, y, z, 1, 0, 0, 0]
-        self.data.qvel[self.model.jnt_dofadr[self.model.joint(f"block_{name}_free").id] :][:6] = 0
+        joint = self.model.joint(f"{baxter.block_body(block.colour)}_free").id
+        self.data.qvel[self.model.jnt_dofadr[joint] :][:6] = 0
         mujoco.mj_forward(self.model, self.data)
         if settle:
             self.advance(0.3)
@@ -329,27 +360,18 @@ class SimulatedCell:
         none of the scene's colours) at (x, y); returns which. The scene is not told."""
         import mujoco
 
-        from demoplan.robots import baxter
-
-        used = {b.name for b in self.scene.blocks}
-        spare = next((name for name in self._blocks if name not in used), None)
+        used = {b.colour for b in self.scene.blocks}
+        spare = next((colour for colour in self._blocks if colour not in used), None)
         if spare is None:
             raise ModelError("every object of the cell is in the scene: there is none to add")
-        size = float(self.model.geom_size[self.model.geom(baxter.block_body(spare)).id][0]) * 2
-        self.model.geom_rgba[self.model.geom(baxter.block_body(spare)).id, 3] = 1.0
+        shape, size = self._built[spare]
+        self.model.geom_rgba[self._geoms[spare], 3] = 1.0
         adr = self._free[spare]
-        self.data.qpos[adr : adr + 7] = [
-            x,
-            y,
-            self.scene.table.height + size / 2 + 0.001,
-            1,
-            0,
-            0,
-            0,
-        ]
+        z = self.scene.table.height + size * shape.height_ratio / 2 + 0.001
+        self.data.qpos[adr : adr + 7] = [x, y, z, 1, 0, 0, 0]
         mujoco.mj_forward(self.model, self.data)
         self.advance(0.3)
-        return spare
+        return Block(spare, shape=shape).name
 
     def held_block_touches(self) -> bool:
         """Whether the block in the cup is in contact with anything but the cup."""
@@ -357,7 +379,7 @@ class SimulatedCell:
             return False
         from demoplan.robots import baxter
 
-        block = self.model.geom(baxter.block_body(self.held)).id
+        block = self.model.geom(baxter.block_body(colour_of(self.held))).id
         cup = self.model.geom("cup_lip").id
         for i in range(self.data.ncon):
             pair = {int(self.data.contact[i].geom1), int(self.data.contact[i].geom2)}
@@ -385,15 +407,16 @@ class SimulatedCell:
         self._suction_on = on
         if not on:
             if self.held is not None:
-                self.data.eq_active[self._welds[self.held]] = 0
+                self.data.eq_active[self._welds[colour_of(self.held)]] = 0
             self.held = None
             return None
         if self.held is not None:
             return self.held
         cup = self.ee_pose().position
         for block in self.scene.blocks:
-            body = self._blocks[block.name]
-            offset = cup - (self.data.xpos[body] + [0, 0, block.size / 2])
+            body = self._blocks[block.colour]
+            # The cup is on the block's top face (on a roof, its ridge), over its footprint.
+            offset = cup - (self.data.xpos[body] + [0, 0, block.height / 2])
             if (
                 abs(offset[0]) < block.size / 2
                 and abs(offset[1]) < block.size / 2
@@ -401,7 +424,7 @@ class SimulatedCell:
             ):
                 d, m = self.data, self.model
                 rotation = d.xmat[self._cup].reshape(3, 3)
-                weld = self._welds[block.name]
+                weld = self._welds[block.colour]
                 inverse = np.zeros(4)
                 mujoco.mju_negQuat(inverse, d.xquat[self._cup])
                 relative = np.zeros(4)

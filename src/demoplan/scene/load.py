@@ -23,7 +23,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError
 
 from demoplan.errors import InputError
-from demoplan.scene.model import Block, Camera, KeyPath, Scene, SceneError, Table, Zone
+from demoplan.scene.model import Block, Camera, KeyPath, Scene, SceneError, Shape, Table, Zone
 
 #: The largest scene file read (a scene is a few hundred bytes).
 MAX_SCENE_BYTES = 1 << 20
@@ -64,6 +64,7 @@ class _Block(_Section):
     size: Number = 0.045
     offset: Pair = [0.0, 0.0]
     yaw: Number = 0.0
+    shape: Annotated[Shape, Strict(False)] = Shape.CUBE
 
 
 class _Camera(_Section):
@@ -153,7 +154,7 @@ def _scene(parsed: _SceneFile) -> Scene:
     return Scene(
         zones=tuple(Zone(z.name, z.x, z.y, z.size) for z in parsed.zones),
         blocks=tuple(
-            Block(b.colour, b.zone, b.on, b.size, (b.offset[0], b.offset[1]), b.yaw)
+            Block(b.colour, b.zone, b.on, b.size, (b.offset[0], b.offset[1]), b.yaw, b.shape)
             for b in parsed.blocks
         ),
         table=Table((t.center[0], t.center[1]), (t.half_size[0], t.half_size[1]), t.height),
@@ -205,6 +206,9 @@ def _sentence(where: KeyPath, error: Any) -> str:
         return f"{what} must be a whole number, got {shown}"
     if kind == "bool_type":
         return f"{what} must be true or false, got {shown}"
+    if kind == "enum":
+        expected = error.get("ctx", {}).get("expected", "")
+        return f"{what} must be one of {expected}, got {shown}"
     if kind == "string_type":
         return f"{what} must be a string, got {shown}"
     if kind in ("too_short", "too_long") or (kind == "list_type" and section != key):

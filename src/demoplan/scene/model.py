@@ -1,13 +1,16 @@
 """A work-cell layout: table, zones, blocks and cameras, as plain values.
 
 Lengths are metres in the robot's frame: x forward from the robot, y to its left, z up from the
-floor. Zones are squares on the table top; blocks are cubes of one colour each.
+floor. Zones are squares on the table top. Blocks (the objects the robot moves) have one colour
+each and a shape: a cube, a slab (flat and thin), a roof (a triangular prism lying on one of its
+sides, ridge up) or a disc (a short cylinder); `size` is the width of their footprint.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from enum import Enum
 
 from demoplan.errors import ModelError
 from demoplan.world.model import check_name
@@ -63,21 +66,63 @@ class Zone:
         return abs(self.x - other.x) < reach and abs(self.y - other.y) < reach
 
 
+class Shape(Enum):
+    """What a block looks like; the value is its word in scene files and sentences."""
+
+    CUBE = "cube"
+    SLAB = "slab"
+    ROOF = "roof"
+    DISC = "disc"
+
+    @property
+    def height_ratio(self) -> float:
+        """Height over footprint width."""
+        return _HEIGHT_RATIO[self]
+
+    @property
+    def carries(self) -> bool:
+        """Whether another block can stand on it: a roof's ridge holds nothing."""
+        return self is not Shape.ROOF
+
+
+_HEIGHT_RATIO = {Shape.CUBE: 1.0, Shape.SLAB: 0.3, Shape.ROOF: 0.5, Shape.DISC: 0.35}
+
+
+def block_name(colour: str, shape: Shape = Shape.CUBE) -> str:
+    """`red_block` for a cube (the cell's first and plainest object), `red_disc` for a disc."""
+    return f"{colour}_block" if shape is Shape.CUBE else f"{colour}_{shape.value}"
+
+
+def colour_of(name: str) -> str:
+    """The colour in a block's name (`red` in `red_block` and in `red_disc`)."""
+    return name.split("_", 1)[0]
+
+
 @dataclass(frozen=True)
 class Block:
-    """A cube; it starts on a zone, or on another block (`on`)."""
+    """An object of one colour; it starts on a zone, or on another block (`on`)."""
 
     colour: str
     zone: str | None = None
     on: str | None = None
+    #: The width of its footprint (m): a cube's edge, a disc's diameter, a roof's base.
     size: float = 0.045
     #: Displacement from the centre of what it stands on (m), and rotation about z (degrees).
     offset: tuple[float, float] = (0.0, 0.0)
     yaw: float = 0.0
+    shape: Shape = Shape.CUBE
 
     @property
     def name(self) -> str:
-        return f"{self.colour}_block"
+        return block_name(self.colour, self.shape)
+
+    @property
+    def height(self) -> float:
+        return self.size * self.shape.height_ratio
+
+    def smaller_than(self, other: Block) -> bool:
+        """Whether its footprint is narrower than the other's (by `SIZE_STEP` at least)."""
+        return self.size < other.size - SIZE_STEP / 2
 
 
 @dataclass(frozen=True)
@@ -102,6 +147,15 @@ REACHABLE_Y = (-0.70, -0.10)
 #: corner (0.67, -0.70) is out of reach, at 0.78 m and above the elbow meets the torso at
 #: (0.52, -0.12).
 REACHABLE_TABLE_HEIGHT = (0.70, 0.76)
+
+
+#: The least height (m) of a block: thinner, its side is a sliver in the camera's view.
+MIN_HEIGHT = 0.012
+#: Blocks of one scene are the same size or differ by this much at least (m): the camera tells
+#: widths apart to a few millimetres, so "smaller" is never a close call.
+SIZE_STEP = 0.01
+#: The highest stack a scene may start with (and the perceiver looks for).
+MAX_STACK = 5
 
 
 def reachable(x: float, y: float) -> bool:
@@ -255,6 +309,11 @@ def validate(scene: Scene) -> None:
         colours[block.colour] = i
         if (block.zone is None) == (block.on is None):
             raise SceneError(f"{block.name} must be on exactly one zone or one block", where)
+        if not isinstance(block.shape, Shape):
+            raise SceneError(
+                f"unknown shape '{block.shape}'; known: {', '.join(s.value for s in Shape)}",
+                (*where, "shape"),
+            )
         if block.zone is not None and block.zone not in names:
             raise SceneError(
                 f"{block.name} is on zone '{block.zone}'; zones: {', '.join(names)}",
@@ -264,6 +323,13 @@ def validate(scene: Scene) -> None:
         if not 0.02 <= block.size <= 0.08:
             raise SceneError(
                 f"{block.name}: size {block.size} m is outside 0.02–0.08 m", (*where, "size")
+            )
+        if block.height < MIN_HEIGHT:
+            raise SceneError(
+                f"{block.name}: a {block.shape.value} {block.size} m wide is "
+                f"{block.height * 1000:.0f} mm high; the camera needs {MIN_HEIGHT * 1000:.0f} mm: "
+                f"make it at least {MIN_HEIGHT / block.shape.height_ratio:.3f} m wide",
+                (*where, "size"),
             )
         _finite((*where, "offset"), f"{block.name} offset", *block.offset)
         if max(abs(block.offset[0]), abs(block.offset[1])) > block.size / 2:
@@ -276,14 +342,19 @@ def validate(scene: Scene) -> None:
             raise SceneError(
                 f"{block.name}: yaw {block.yaw}° is outside -360–360°", (*where, "yaw")
             )
-    blocks = {f"{c}_block" for c in colours}
+    shapes = {b.name: b.shape for b in scene.blocks}
     supports: dict[str, int] = {}
     for i, block in enumerate(scene.blocks):
         if block.on is None:
             continue
-        if block.on not in blocks:
+        if block.on not in shapes:
             raise SceneError(
                 f"{block.name} is on '{block.on}', which is not a block of the scene",
+                ("blocks", i, "on"),
+            )
+        if not shapes[block.on].carries:
+            raise SceneError(
+                f"{block.name} cannot stand on {block.on}: nothing stays on a roof's ridge",
                 ("blocks", i, "on"),
             )
         if block.on in supports:
@@ -306,11 +377,23 @@ def validate(scene: Scene) -> None:
             scene.support_of(block)  # rejects stacking cycles
         except ModelError as exc:
             raise SceneError(str(exc), ("blocks", i, "on")) from None
-    sizes = {b.size for b in scene.blocks}
-    if len(sizes) > 1:
-        raise SceneError(
-            f"all blocks of a scene must have one size; got {sorted(sizes)}", ("blocks",)
-        )
+    for i, block in enumerate(scene.blocks):
+        close = [
+            b.name for b in scene.blocks[:i] if 0 < abs(b.size - block.size) < SIZE_STEP - 1e-9
+        ]
+        if close:
+            raise SceneError(
+                f"{block.name} is {block.size} m wide and {close[0]} "
+                f"{scene.block(close[0]).size} m: sizes in a scene are the same or "
+                f"{SIZE_STEP * 100:.0f} cm apart, so the camera can tell which is smaller",
+                ("blocks", i, "size"),
+            )
+        if scene.level_of(block) > MAX_STACK:
+            raise SceneError(
+                f"{block.name} is {scene.level_of(block)} high in its stack: stacks go at most "
+                f"{MAX_STACK} high",
+                ("blocks", i, "on"),
+            )
     cameras: dict[str, int] = {}
     for i, camera in enumerate(scene.cameras):
         where = ("cameras", i)

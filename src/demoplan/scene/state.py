@@ -2,16 +2,30 @@
 
 from __future__ import annotations
 
-from demoplan.scene.model import Scene
+from demoplan.scene.model import Block, Scene, Shape
+from demoplan.world.cell import COLOURS
 from demoplan.world.model import Atom, State
 
 
+def attribute_atoms(block: Block, scene: Scene) -> dict[Atom, bool]:
+    """What a block is, whatever it stands on: its colour and shape (each a one-place predicate,
+    true for its own value and false for the others) and which blocks it is smaller than."""
+    values = {Atom(colour, (block.name,)): colour == block.colour for colour in COLOURS}
+    values |= {Atom(shape.value, (block.name,)): shape is block.shape for shape in Shape}
+    values |= {
+        Atom("smaller", (block.name, other.name)): block.smaller_than(other)
+        for other in scene.blocks
+    }
+    return values
+
+
 def scene_state(scene: Scene) -> State:
-    """`at` for a block on a zone, `on` for one on a block, `empty`, `clear` and colours."""
+    """`at` for a block on a zone, `on` for one on a block, `empty`, `clear`, and what each
+    block is (colour, shape, `smaller`)."""
     atoms: set[Atom] = set()
     supports = {b.on for b in scene.blocks if b.on is not None}
     for block in scene.blocks:
-        atoms.add(Atom(block.colour, (block.name,)))
+        atoms |= {a for a, true in attribute_atoms(block, scene).items() if true}
         if block.on is not None:
             atoms.add(Atom("on", (block.name, block.on)))
         elif block.zone is not None:

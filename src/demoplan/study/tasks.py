@@ -18,6 +18,7 @@ from demoplan.errors import LearningError, ModelError
 from demoplan.execution.result import Outcome
 from demoplan.induction import Policy
 from demoplan.scene import Block, Scene, Zone, load_scene
+from demoplan.scene.model import Shape, colour_of
 from demoplan.workbench import EventKind, Workbench
 
 #: Suggestions the scripted person accepts before giving up on a task.
@@ -69,7 +70,7 @@ def arranged(scene: Scene, arrangement: Mapping[str, str]) -> Scene:
     the blocks it does not name left out; blocks are placed in an order that puts every block
     after the one it stands on."""
     zones = {z.name for z in scene.zones}
-    size = {b.name: b.size for b in scene.blocks}
+    known = {b.name: b for b in scene.blocks}
     for name, under in arrangement.items():
         if under not in zones and under not in arrangement:
             raise ModelError(f"cannot put {name} on {under}: it is no zone and no block placed")
@@ -82,11 +83,15 @@ def arranged(scene: Scene, arrangement: Mapping[str, str]) -> Scene:
             raise ModelError(f"the arrangement {dict(arrangement)} stacks blocks in a loop")
         for name in sorted(ready):
             under = pending.pop(name)
-            colour = name.removesuffix("_block")
+            block = known.get(name) or Block(colour_of(name))
+            on_zone = under in zones
             placed.append(
-                Block(colour, zone=under, size=size.get(name, Block(colour).size))
-                if under in zones
-                else Block(colour, on=under, size=size.get(name, Block(colour).size))
+                replace(
+                    block,
+                    zone=under if on_zone else None,
+                    on=None if on_zone else under,
+                    offset=(0.0, 0.0),
+                )
             )
     return replace(scene, blocks=tuple(placed))
 
@@ -170,6 +175,69 @@ def _four_zones() -> Scene:
     return replace(paper, zones=(*paper.zones, Zone("B", 0.62, -0.35)))
 
 
+#: The discs of the Tower of Hanoi, largest first, and the house's parts.
+BIG, MIDDLE, SMALL = "blue_disc", "green_disc", "red_disc"
+SLAB, CUBE, ROOF = "yellow_slab", "red_block", "blue_roof"
+
+
+def _hanoi() -> CellTask:
+    """Three discs on zone A, largest at the bottom, to move to zone D; zone M is free."""
+    paper = load_scene()
+    discs = {
+        BIG: Block("blue", "A", size=0.07, shape=Shape.DISC),
+        MIDDLE: Block("green", "D", size=0.055, shape=Shape.DISC),
+        SMALL: Block("red", "M", size=0.04, shape=Shape.DISC),
+    }
+    cell = replace(paper, blocks=tuple(discs.values()))
+    # Each lesson puts a smaller disc on a larger one, or on a zone, as the rule says.
+    lessons = (
+        Lesson("stack", SMALL, MIDDLE, {MIDDLE: "A", SMALL: "D"}),
+        Lesson("stack", MIDDLE, BIG, {BIG: "A", MIDDLE: "M"}, seed=1),
+        Lesson("unstack", SMALL, "M", {MIDDLE: "A", SMALL: MIDDLE}, seed=2),
+        Lesson("unstack", MIDDLE, "D", {BIG: "A", MIDDLE: BIG}, seed=3),
+        Lesson("moveObject", BIG, "D", {BIG: "A"}),
+        Lesson("moveObject", SMALL, "A", {SMALL: "M"}, seed=1),
+    )
+    return CellTask(
+        "hanoi",
+        "the Tower of Hanoi: three discs from zone A to zone D, never a disc on a smaller one",
+        arranged(cell, {BIG: "A", MIDDLE: BIG, SMALL: MIDDLE}),
+        lessons,
+        "the blue disc is on zone D and the green disc is on the blue disc and the red disc is "
+        "on the green disc",
+    )
+
+
+def _house() -> CellTask:
+    """A slab, a cube and a roof, one on each zone; the house is the slab on zone A, the cube
+    on the slab and the roof on the cube. No zone is free at the start."""
+    paper = load_scene()
+    parts = {
+        SLAB: Block("yellow", "A", size=0.075, shape=Shape.SLAB),
+        CUBE: Block("red", "D", size=0.045),
+        ROOF: Block("blue", "M", size=0.055, shape=Shape.ROOF),
+    }
+    cell = replace(paper, blocks=tuple(parts.values()))
+    # The lessons put a part on another part of another shape each time, so no shape is kept
+    # as a condition; none of them puts anything on the roof, but nothing says it cannot be.
+    lessons = (
+        Lesson("stack", CUBE, SLAB, {SLAB: "A", CUBE: "D"}),
+        Lesson("stack", ROOF, CUBE, {CUBE: "A", ROOF: "M"}, seed=1),
+        Lesson("unstack", CUBE, "M", {SLAB: "A", CUBE: SLAB}, seed=2),
+        Lesson("unstack", ROOF, "D", {CUBE: "A", ROOF: CUBE}, seed=3),
+        Lesson("moveObject", SLAB, "D", {SLAB: "A"}),
+        Lesson("moveObject", ROOF, "A", {ROOF: "M"}, seed=1),
+    )
+    return CellTask(
+        "house",
+        "the house: the slab on zone A, the cube on the slab, the roof on the cube",
+        arranged(cell, {CUBE: "A", ROOF: "M", SLAB: "D"}),
+        lessons,
+        "the yellow slab is on zone A and the red block is on the yellow slab and the blue roof "
+        "is on the red block",
+    )
+
+
 def _tasks() -> dict[str, CellTask]:
     four = _four_zones()
     stack = (
@@ -211,6 +279,8 @@ def _tasks() -> dict[str, CellTask]:
             move,
             "the red block is on zone A and the blue block is on zone D",
         ),
+        "hanoi": _hanoi(),
+        "house": _house(),
     }
 
 

@@ -40,7 +40,7 @@ from demoplan.library import ActionLibrary, SavedAction
 from demoplan.pddl.writer import domain_to_pddl, operator_to_pddl
 from demoplan.planning import Plan, Planner, PlanResult, plan
 from demoplan.planning.base import Step
-from demoplan.scene.model import Block, Scene
+from demoplan.scene.model import Block, Scene, colour_of
 from demoplan.scene.state import scene_objects
 from demoplan.skills.keyframes import learn_move_skill
 from demoplan.workbench.events import Event, EventKind, EventLog
@@ -207,18 +207,17 @@ class Workbench:
         the scene's other blocks leave the cell."""
         base = self.world.scene
         zones = {z.name for z in base.zones}
-        sizes = {b.name: b.size for b in base.blocks}
+        known = {b.name: b for b in base.blocks}
         blocks = []
         for name, target in placements.items():
-            colour = name.removesuffix("_block")
-            size = sizes.get(name, Block(colour).size)
+            block = known.get(name) or Block(colour_of(name))
             on_zone = target in zones
             blocks.append(
-                Block(
-                    colour,
+                replace(
+                    block,
                     zone=target if on_zone else None,
                     on=None if on_zone else target,
-                    size=size,
+                    offset=(0.0, 0.0),
                 )
             )
         return self.load_scene(replace(base, blocks=tuple(blocks)))

@@ -10,6 +10,8 @@ from demoplan.world.model import Param, Predicate, TypeDef, Vocabulary
 
 #: Colours the work cell knows; each is a one-place predicate on blocks.
 COLOURS = ("red", "blue", "green", "yellow", "orange", "purple")
+#: Shapes of blocks, each a one-place predicate too (`scene.model.Shape` has their geometry).
+SHAPES = ("cube", "slab", "roof", "disc")
 
 BLOCK = TypeDef("block", phrase="the {name}", lifted="the block")
 ZONE = TypeDef("zone", phrase="zone {name}", lifted="zone {name}")
@@ -19,8 +21,14 @@ def colour_predicate(colour: str) -> Predicate:
     return Predicate(colour, (Param("b", "block"),), "{b} is " + colour, family="colour")
 
 
+def shape_predicate(shape: str) -> Predicate:
+    article = "an" if shape[0] in "aeiou" else "a"
+    return Predicate(shape, (Param("b", "block"),), f"{{b}} is {article} {shape}", family="shape")
+
+
 def cell_vocabulary(colours: tuple[str, ...] = COLOURS) -> Vocabulary:
-    """Blocks on zones, stacked blocks, empty zones, a held block and block colours."""
+    """Blocks on zones, stacked blocks, empty zones, a held block, and what each block is: its
+    colour, its shape, and which blocks it is smaller than."""
     return Vocabulary.of(
         [BLOCK, ZONE],
         [
@@ -30,5 +38,9 @@ def cell_vocabulary(colours: tuple[str, ...] = COLOURS) -> Vocabulary:
             Predicate("clear", (Param("b", "block"),), "{b} is clear"),
             Predicate("held", (Param("b", "block"),), "{b} is held by the gripper"),
             *(colour_predicate(c) for c in colours),
+            *(shape_predicate(s) for s in SHAPES),
+            Predicate(
+                "smaller", (Param("x", "block"), Param("y", "block")), "{x} is smaller than {y}"
+            ),
         ],
     )
