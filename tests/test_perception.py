@@ -198,10 +198,10 @@ def test_a_blank_frame_tells_nothing_but_what_each_block_is(
         for a in cell_vocabulary().atoms_over(scene_objects(scene))
         if percept.holds(a) is not None
     }
-    # Only what holds whatever the frame: each block's colour, and no block on itself.
-    static = {
-        a for a in decided if a.predicate in {"red", "blue", "green", "yellow", "orange", "purple"}
-    }
+    # Only what holds whatever the frame: what each block is (its colour, its shape, which
+    # blocks it is smaller than), and no block on itself.
+    attributes = {"red", "blue", "green", "yellow", "orange", "purple", "cube", "slab", "roof"}
+    static = {a for a in decided if a.predicate in attributes | {"disc", "smaller"}}
     assert decided - static == {Atom("on", (b, b)) for b in ("red_block", "blue_block")}
 
 
