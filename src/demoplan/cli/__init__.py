@@ -176,7 +176,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--task", choices=TASK_NAMES,
         help="instead of the paper, a task whose actions are taught first and then composed: "
         "tower (red on blue on green on yellow), sort (each block onto its zone), swap (the "
-        "paper's swap, taught conservatively)",
+        "paper's swap, taught conservatively), hanoi (three discs, never one on a smaller "
+        "one), house (a slab, a cube on it, a roof on the cube; nothing stays on a roof)",
     )  # fmt: skip
     study.set_defaults(run=_command("cell", "cmd_study"))
 
