@@ -27,6 +27,7 @@ Results go to docs/benchmarks.md, between `<!-- perception:start -->` and `<!-- 
 from __future__ import annotations
 
 import argparse
+import collections
 import datetime
 import platform
 import statistics
@@ -39,11 +40,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from demoplan.perception import CameraPerceiver, Frame, Percept
+from demoplan.perception import CameraPerceiver, Frame, Observation, Percept
 from demoplan.robots import MotionFailed, UnreachableTarget
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import COLOURS, Block, Camera, Scene, Table, Zone, load_scene
-from demoplan.scene.model import REACHABLE_X, REACHABLE_Y, reachable
+from demoplan.scene.model import REACHABLE_X, REACHABLE_Y, Shape, reachable
 from demoplan.world import cell_vocabulary
 from demoplan.world.model import Atom
 from report import cpu, write_section
@@ -52,6 +53,10 @@ ROOT = Path(__file__).resolve().parents[1]
 START, END = "<!-- perception:start -->", "<!-- perception:end -->"
 #: How far (m) a block's bottom may be from its support's top and still rest on it.
 RESTING = 0.008
+#: Each shape's height over its footprint's width, as this benchmark builds them.
+HEIGHT_RATIO = {"cube": 1.0, "slab": 0.3, "roof": 0.5, "disc": 0.35}
+#: Footprint widths (m) of the shapes scenes: 1 cm apart, so "smaller" is never a close call.
+WIDTHS = (0.04, 0.05, 0.06, 0.07)
 
 
 # -- scenes -----------------------------------------------------------------------------------
@@ -183,6 +188,57 @@ def _hover(cell: SimulatedCell, target: np.ndarray, rng: np.random.Generator) ->
 # -- the truth, from the simulator's poses ----------------------------------------------------
 
 
+def random_shapes(rng: np.random.Generator, layout: Scene) -> tuple[Block, ...]:
+    """2–6 blocks of distinct colours, each of a random shape and width, on random zones or on
+    each other (stacks up to five; nothing on a roof), within 3 mm of centre and turned up to
+    ±45°."""
+    count = int(rng.integers(2, 7))
+    colours = list(rng.permutation(list(COLOURS))[:count])
+    blocks: list[Block] = []
+    free_zones = [z.name for z in layout.zones]
+    rng.shuffle(free_zones)
+    heights: dict[str, int] = {}
+    for colour in colours:
+        shape = Shape(str(rng.choice([s.value for s in Shape])))
+        width = float(rng.choice(WIDTHS))
+        tops = [
+            b for b in blocks
+            if not any(o.on == b.name for o in blocks) and heights[b.name] < 5
+            and b.shape is not Shape.ROOF
+        ]  # fmt: skip
+        shift = (float(rng.uniform(-0.003, 0.003)), float(rng.uniform(-0.003, 0.003)))
+        yaw = float(rng.uniform(-45, 45))
+        if free_zones and (not tops or rng.random() > 0.55):
+            block = Block(str(colour), free_zones.pop(), None, width, shift, yaw, shape)
+            heights[block.name] = 1
+        elif tops:
+            below = tops[int(rng.integers(len(tops)))]
+            block = Block(str(colour), None, below.name, width, shift, yaw, shape)
+            heights[block.name] = heights[below.name] + 1
+        else:
+            continue
+        blocks.append(block)
+    return tuple(blocks)
+
+
+def height_of(block: Block) -> float:
+    return block.size * HEIGHT_RATIO[block.shape.value]
+
+
+def attributes(scene: Scene) -> set[Atom]:
+    """What each block is, as it was put in the cell: its colour, its shape, and the blocks
+    whose footprint is wider than its own."""
+    atoms = {Atom(b.colour, (b.name,)) for b in scene.blocks}
+    atoms |= {Atom(f"{b.shape.value}-shaped", (b.name,)) for b in scene.blocks}
+    atoms |= {
+        Atom("smaller", (a.name, b.name))
+        for a in scene.blocks
+        for b in scene.blocks
+        if a.size < b.size - 0.005
+    }
+    return atoms
+
+
 def true_state(scene: Scene, poses: dict[str, tuple[np.ndarray, np.ndarray]]) -> frozenset[Atom]:
     """The atoms that hold, from where the blocks are: a block rests on the table when its
     bottom is at the table's height, on another block when its bottom is at that block's top and
@@ -191,8 +247,10 @@ def true_state(scene: Scene, poses: dict[str, tuple[np.ndarray, np.ndarray]]) ->
     rests on it; a block that rests on nothing is held."""
     table = scene.table.height
     size = {b.name: b.size for b in scene.blocks}
+    height = {b.name: height_of(b) for b in scene.blocks}
+    carries = {b.name: b.shape is not Shape.ROOF for b in scene.blocks}
     centre = {name: poses[name][0] for name in size}
-    bottom = {name: centre[name][2] - size[name] / 2 for name in size}
+    bottom = {name: centre[name][2] - height[name] / 2 for name in size}
     support: dict[str, str] = {}  # block -> "table" or the block under it
     for name in sorted(size, key=lambda n: bottom[n]):
         if abs(bottom[name] - table) < RESTING:
@@ -202,12 +260,13 @@ def true_state(scene: Scene, poses: dict[str, tuple[np.ndarray, np.ndarray]]) ->
             other
             for other in support
             if other != name
-            and abs(bottom[name] - (centre[other][2] + size[other] / 2)) < RESTING
-            and np.hypot(*(centre[name][:2] - centre[other][:2])) < size[name]
+            and carries[other]
+            and abs(bottom[name] - (centre[other][2] + height[other] / 2)) < RESTING
+            and np.hypot(*(centre[name][:2] - centre[other][:2])) < (size[name] + size[other]) / 2
         ]
         if under:
             support[name] = min(under, key=lambda o: np.hypot(*(centre[name][:2] - centre[o][:2])))
-    atoms = {Atom(b.colour, (b.name,)) for b in scene.blocks}
+    atoms = attributes(scene)
     occupied = set()
     for name in size:
         below = support.get(name)
@@ -231,7 +290,7 @@ def true_state(scene: Scene, poses: dict[str, tuple[np.ndarray, np.ndarray]]) ->
 def specified_state(scene: Scene) -> frozenset[Atom]:
     """The atoms of the scene as specified (where each block was put), to notice blocks the
     physics moved (a stack that slid, a block the arm pushed)."""
-    atoms = {Atom(b.colour, (b.name,)) for b in scene.blocks}
+    atoms = attributes(scene)
     supports = {b.on for b in scene.blocks if b.on}
     for b in scene.blocks:
         atoms.add(Atom("on", (b.name, b.on)) if b.on else Atom("at", (b.name, str(b.zone))))
@@ -301,6 +360,7 @@ IMAGE_CONDITIONS: dict[str, Corrupt | None] = {
 }
 CLOSE = {"blocks 1 cm apart (zones touching)": 0.0005, "blocks 2 cm apart (zones 1 cm apart)": 0.01}
 ARM = "arm in view"
+SHAPES = "shapes and sizes, stacks up to 5 of mixed heights"
 HIDING = "arm hiding a block (worst case, no accuracy target)"
 
 
@@ -334,6 +394,32 @@ def grade_frame(cell: SimulatedCell, scene: Scene, rng: np.random.Generator, tal
     percept, _ = perceive(scene, frame, None, rng)
     tally.moved += truth != specified_state(scene)
     tally.add(percept, truth, candidates(scene), scene)
+
+
+@dataclass
+class ShapeTally:
+    """Per shape: the blocks put in the cell, how many the frame showed the shape of (right or
+    wrong: a wrong one is refused by the perceiver), how many it did not, and the footprint
+    widths measured less the true ones."""
+
+    blocks: collections.Counter[str] = field(default_factory=collections.Counter)
+    told: collections.Counter[str] = field(default_factory=collections.Counter)
+    refused: collections.Counter[str] = field(default_factory=collections.Counter)
+    width_errors: dict[str, list[float]] = field(default_factory=dict)
+
+    def add(self, scene: Scene, seen: Iterable[Observation], refused: Iterable[str]) -> None:
+        by_name = {o.name: o for o in seen}
+        for block in scene.blocks:
+            shape = block.shape.value
+            self.blocks[shape] += 1
+            if block.name in refused:
+                self.refused[shape] += 1
+                continue
+            obs = by_name.get(block.name)
+            if obs is not None and obs.shape is not None:
+                self.told[shape] += obs.shape is block.shape
+            if obs is not None and obs.width is not None:
+                self.width_errors.setdefault(shape, []).append(obs.width - block.size)
 
 
 @dataclass
@@ -410,6 +496,9 @@ def main() -> int:
     parser.add_argument("--layouts", type=int, default=5)
     parser.add_argument("--close", type=int, default=200, help="scenes per close-blocks condition")
     parser.add_argument("--arm", type=int, default=200, help="scenes with the arm in view")
+    parser.add_argument(
+        "--shapes", type=int, default=200, help="scenes of blocks of several shapes and sizes"
+    )
     parser.add_argument("--moves", type=int, default=6, help="pick-and-place moves for the RTF")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--output", type=Path, default=ROOT / "docs" / "benchmarks.md")
@@ -459,6 +548,23 @@ def main() -> int:
                     grade_frame(cell, scene, rng, tallies.setdefault(name, Tally()))
         progress(tallies)
 
+    shapes = ShapeTally()
+    for layout in split(args.shapes, max(1, args.shapes // 20)):
+        scene_layout = random_layout(rng, paper.cameras, paper.table)
+        for _ in range(layout):
+            scene = scene_layout.with_blocks(*random_shapes(rng, scene_layout))
+            # Blocks of other shapes are other bodies: each scene is a cell built for it.
+            with SimulatedCell(scene) as cell:
+                frame = cell.frame(scene.perception_camera)
+                truth = true_state(scene, cell.block_poses())
+                perceiver = CameraPerceiver(ReplayCamera(scene.perception_camera, frame), scene)
+                seen, percept = perceiver.look()
+                tally = tallies.setdefault(SHAPES, Tally())
+                tally.moved += truth != specified_state(scene)
+                tally.add(percept, truth, candidates(scene), scene)
+                shapes.add(scene, seen, perceiver.refused)
+        progress(tallies)
+
     stuck = 0
     for row, hide in ((ARM, False), (HIDING, True)):
         for layout in split(args.arm, max(1, args.arm // 20)):
@@ -472,7 +578,7 @@ def main() -> int:
         progress(tallies)
 
     rtf, physics, ik = real_time_factor(paper, args.moves)
-    section = report(args, tallies, renders, processing, stuck, (rtf, physics, ik))
+    section = report(args, tallies, renders, processing, stuck, (rtf, physics, ik), shapes)
     write_section(args.output, section, START, END)
     print(section)
     return 0
@@ -499,6 +605,7 @@ def report(
     processing: list[float],
     stuck: int,
     speed: tuple[float, float, float],
+    shapes: ShapeTally,
 ) -> str:
     rtf, physics, ik = speed
     render_ms = statistics.median(renders) * 1000
@@ -532,6 +639,10 @@ def report(
         "hides that block as far as it can (a block hidden whole cannot be seen from one camera: "
         "it is unknown, and this row has no accuracy target); in both, 30 % of the frames taken "
         f"while the arm moves on; {stuck} hovers stopped short where the arm could not go",
+        f"- Shapes and sizes: {args.shapes} scenes over random zone layouts, 2–6 blocks, each a "
+        f"cube, slab, roof or disc {WIDTHS[0] * 100:.0f}–{WIDTHS[-1] * 100:.0f} cm wide (in "
+        "1 cm steps), on zones or stacked up to five high on anything but a roof, within 3 mm "
+        "of centre, turned up to ±45°; a cell built for each scene",
         "",
         "| condition | scenes | atoms | right | wrong | unknown (about blocks not seen) "
         "| false empty | false clear | scenes exact | blocks not seen |",
@@ -545,6 +656,25 @@ def report(
             f"{t.unseen}/{t.blocks} |"
         )
     moved = {name: t.moved for name, t in tallies.items() if t.moved}
+    lines += [
+        "",
+        "Shape and width read from the frame, per shape (a shape or width that is not the "
+        "scene's makes the perceiver refuse the block: it is then not seen):",
+        "",
+        "| shape | blocks | shape told (right) | shape not told | refused | width error, median "
+        "(mm) | width error, worst (mm) |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for shape in HEIGHT_RATIO:
+        errors = shapes.width_errors.get(shape, [])
+        told = shapes.told[shape]
+        total = shapes.blocks[shape]
+        lines.append(
+            f"| {shape} | {total} | {told} | {total - told - shapes.refused[shape]} | "
+            f"{shapes.refused[shape]} | "
+            f"{statistics.median(errors) * 1000 if errors else 0:+.1f} | "
+            f"{max(errors, key=abs) * 1000 if errors else 0:+.1f} |"
+        )
     lines += [
         "",
         "| measure | result | target |",

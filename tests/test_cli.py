@@ -198,7 +198,8 @@ def test_goal_with_unknown_predicate_lists_known_ones(
     code, _, err = run(["plan", str(domain), str(problem)], capsys)
     assert (
         code == 2
-        and "unknown predicate 'on-top' in the goal; known: at, clear, cube, disc, empty, held, on, roof, slab, smaller" in err
+        and "unknown predicate 'on-top' in the goal; known: at, clear, cube-shaped, disc-shaped, empty, held, on, roof-shaped, slab-shaped, smaller"
+        in err
     )
 
 

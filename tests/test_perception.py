@@ -191,7 +191,10 @@ def test_a_blank_frame_tells_nothing_but_what_each_block_is(
     percept = perceive(scene, blank(cell.frame(scene.perception_camera)))  # type: ignore[operator]
     assert percept.unseen == {"red_block", "blue_block"}
     assert facts(percept) == {
-        "(red red_block)", "(blue blue_block)", "(cube red_block)", "(cube blue_block)"
+        "(red red_block)",
+        "(blue blue_block)",
+        "(cube-shaped red_block)",
+        "(cube-shaped blue_block)",
     }
     decided = {
         a
@@ -200,8 +203,9 @@ def test_a_blank_frame_tells_nothing_but_what_each_block_is(
     }
     # Only what holds whatever the frame: what each block is (its colour, its shape, which
     # blocks it is smaller than), and no block on itself.
-    attributes = {"red", "blue", "green", "yellow", "orange", "purple", "cube", "slab", "roof"}
-    static = {a for a in decided if a.predicate in attributes | {"disc", "smaller"}}
+    colours = {"red", "blue", "green", "yellow", "orange", "purple"}
+    shapes = {f"{s}-shaped" for s in ("cube", "slab", "roof", "disc")}
+    static = {a for a in decided if a.predicate in colours | shapes | {"smaller"}}
     assert decided - static == {Atom("on", (b, b)) for b in ("red_block", "blue_block")}
 
 

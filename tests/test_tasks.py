@@ -13,7 +13,7 @@ from demoplan.execution.cell import CellWorld
 from demoplan.execution.result import Outcome
 from demoplan.execution.symbolic import SymbolicWorld
 from demoplan.library import ActionLibrary
-from demoplan.planning import Planner
+from demoplan.planning import Planner, plan
 from demoplan.scene import Scene
 from demoplan.study.tasks import TASKS, TaskOutcome, TaskRecord, TaskStudy, arranged
 from demoplan.workbench import Workbench
@@ -28,11 +28,29 @@ GOALS = {
     },
     "sort": {"red_block": "A", "blue_block": "B", "green_block": "D", "yellow_block": "M"},
     "swap": {"red_block": "A", "blue_block": "D"},
+    "hanoi": {"blue_disc": "D", "green_disc": "blue_disc", "red_disc": "green_disc"},
+    "house": {"yellow_slab": "A", "red_block": "yellow_slab", "blue_roof": "red_block"},
 }
 #: The fewest moves from each task's start (counted by hand from its scene), and the actions
-#: the plan needs: the sorting unstacks blue from red and moves the others zone to zone.
-OPTIMAL = {"tower": 3, "sort": 5, "swap": 3}
-USED = {"tower": {"stack"}, "sort": {"moveObject", "unstack"}, "swap": {"moveObject"}}
+#: the plan needs: the sorting unstacks blue from red and moves the others zone to zone. The
+#: house has no free zone, and nothing can go on the roof: the cube on the slab (D), the roof
+#: to A, the cube to M, the roof on the cube, the slab to A, the roof to D, the cube on the
+#: slab, the roof on the cube. (Seven with any move, but no taught action moves a block from
+#: one block to another.)
+OPTIMAL = {"tower": 3, "sort": 5, "swap": 3, "hanoi": 7, "house": 8}
+EVERY_ACTION = {"moveObject", "stack", "unstack"}
+USED = {
+    "tower": {"stack"},
+    "sort": {"moveObject", "unstack"},
+    "swap": {"moveObject"},
+    "hanoi": EVERY_ACTION,
+    "house": EVERY_ACTION,
+}
+#: The suggestions the person accepts: the house's lessons never put anything on the roof, the
+#: first plan does, and the block slides off.
+FIXES = {"house": ["add the condition 'the block ?to is not a roof'"]}
+#: Where the first good plan found (the workbench's default) is longer than the fewest.
+FIRST_PLAN = {"house": 9}
 
 
 def supports(state: frozenset[object]) -> dict[str, str]:
@@ -56,8 +74,8 @@ def test_each_task_is_taught_and_reached_symbolically(name: str, planner: Planne
     actions = {lesson.action for lesson in task.lessons}
     assert len(actions) >= 1 and set(bench.actions) == actions
     assert record.demonstrations <= 2 * len(actions)
-    assert record.accepted == []
-    assert len(record.plan) == OPTIMAL[name]
+    assert record.accepted == FIXES.get(name, [])
+    assert len(record.plan) == FIRST_PLAN.get(name, OPTIMAL[name])
     final = supports(bench.perceive().state)
     assert all(final[b] == under for b, under in GOALS[name].items()), final
     assert {line.split()[0] for line in record.plan} == USED[name]
@@ -141,23 +159,38 @@ def test_a_task_brings_its_own_cell_and_person(
     assert said in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("name", sorted(TASKS))
+def test_the_fewest_steps_the_taught_actions_allow(name: str, planner: Planner) -> None:
+    task = TASKS[name]
+    bench = Workbench(SymbolicWorld(task.scene), planner)
+    TaskStudy(bench, task).run()
+    bench.load_scene(task.scene)
+    bench.set_goal(task.goal)
+    fewest = plan(bench.task(), planner, optimal=True)
+    assert fewest.plan is not None and len(fewest.plan.steps) == OPTIMAL[name]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["sort", "swap"])
+@pytest.mark.parametrize("name", ["sort", "swap", "hanoi", "house"])
 def test_each_task_in_the_cell(name: str, planner: Planner) -> None:
     task = TASKS[name]
     with CellWorld(task.scene) as world:
         bench = Workbench(world, planner)
         record = TaskStudy(bench, task).run()
         assert record.outcome is TaskOutcome.REACHED, record.detail
-        assert record.accepted == []
-        truth = {
-            name: pose[0] for name, pose in world.cell.block_poses().items()
-        }  # the simulator's own poses: each goal block on its zone
-        for block, zone in GOALS[name].items():
-            z = task.scene.zone(zone)
-            assert (
-                abs(truth[block][0] - z.x) < z.size / 2 and abs(truth[block][1] - z.y) < z.size / 2
-            )
+        assert record.accepted == FIXES.get(name, [])
+        # The simulator's own poses: each goal block on its zone, or centred over the block
+        # it goes on and higher.
+        truth = {name: pose[0] for name, pose in world.cell.block_poses().items()}
+        for block, under in GOALS[name].items():
+            x, y, z = truth[block]
+            if under in {zone.name for zone in task.scene.zones}:
+                zone = task.scene.zone(under)
+                assert abs(x - zone.x) < zone.size / 2 and abs(y - zone.y) < zone.size / 2
+            else:
+                half = task.scene.block(under).size / 2
+                below = truth[under]
+                assert abs(x - below[0]) < half and abs(y - below[1]) < half and z > below[2]
 
 
 @pytest.mark.slow

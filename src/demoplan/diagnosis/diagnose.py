@@ -102,11 +102,11 @@ def diagnose(
     step = f"({' '.join((op.name, *args))})"
     missed = sorted(predicted - observed)
     surprising = sorted(observed - predicted)
-    involved = {a for atom in [*missed, *surprising] for a in atom.args}
+    blame = _blame(pre, predicted, observed)
 
     suggestions: list[Suggestion] = []
     suggestions += _missing_preconditions(
-        op, table, binding, pre, terms, vocabulary, involved, negative
+        op, table, binding, pre, terms, vocabulary, blame, negative
     )
     suggestions += _missing_effects(op, table, binding, pre, observed, terms, vocabulary)
     suggestions += _wrong_effects(op, table, binding, observed, terms, vocabulary)
@@ -126,6 +126,27 @@ def diagnose(
     )
 
 
+def _blame(pre: State, predicted: State, observed: State) -> dict[str, float]:
+    """How much each object is to blame for the step's outcome: the share of the changes the
+    model predicted about it that did not happen (1 when there were none, but it changed
+    unexpectedly). When a block set down on a roof slides off, the block's own predicted
+    changes (it left its zone) happened, the roof's (something on it) did not: a missing
+    condition is likelier to be about the roof."""
+    predicted_changes = (predicted - pre) | (pre - predicted)
+    unexpected = (observed - predicted) | (predicted - observed)
+    counts: dict[str, list[int]] = {}
+    for atom in predicted_changes:
+        for arg in set(atom.args):
+            tally = counts.setdefault(arg, [0, 0])
+            tally[0] += 1
+            tally[1] += (atom in observed) != (atom in predicted)
+    blame = {arg: failed / total for arg, (total, failed) in counts.items()}
+    for atom in unexpected - predicted_changes:
+        for arg in atom.args:
+            blame.setdefault(arg, 1.0)
+    return blame
+
+
 def _missing_preconditions(
     op: Operator,
     table: Mapping[Atom, AtomEvidence],
@@ -133,7 +154,7 @@ def _missing_preconditions(
     pre: State,
     terms: Mapping[str, str],
     vocabulary: Vocabulary,
-    involved: set[str],
+    blame: Mapping[str, float],
     negative: bool,
 ) -> list[Suggestion]:
     out = []
@@ -148,7 +169,7 @@ def _missing_preconditions(
             if lit.substitute(binding).holds(pre):
                 continue
             ground = atom.substitute(binding)
-            relevance = len(set(ground.args) & involved) / max(1, len(ground.args))
+            relevance = sum(blame.get(a, 0.0) for a in ground.args) / max(1, len(ground.args))
             out.append(
                 Suggestion(
                     SuggestionKind.MISSING_PRECONDITION,

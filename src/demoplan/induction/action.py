@@ -29,7 +29,7 @@ from demoplan.induction.edits import (
 from demoplan.induction.learn import Policy, learn_operator
 from demoplan.induction.proposals import Proposal, proposals
 from demoplan.world.language import literal_sentence, phrase
-from demoplan.world.model import Literal, State, Vocabulary, check_name
+from demoplan.world.model import ROOT_TYPE, Literal, State, Vocabulary, check_name
 from demoplan.world.serialize import literal_from_json, literal_to_json
 from demoplan.world.task import Operator
 
@@ -195,9 +195,13 @@ class TaughtAction:
         again = self.undone[-1]
         return replace(self, changes=(*self.changes, again), undone=self.undone[:-1]), again
 
-    def with_demonstration(self, demo: Demonstration) -> TaughtAction:
+    def with_demonstration(
+        self, demo: Demonstration, vocabulary: Vocabulary | None = None
+    ) -> TaughtAction:
         """Another demonstration of the same action: the operator is relearned from all of them
-        and the person's changes are applied again."""
+        and the person's changes are applied again. A role may show an object of another kind
+        than before (a roof where a cube was) when both are kinds of one type of the
+        `vocabulary` (blocks): the role becomes that type."""
         if [r for r, _ in demo.roles] != list(self.roles):
             raise LearningError(
                 f"this demonstration has the roles {[r for r, _ in demo.roles]}, but "
@@ -206,7 +210,7 @@ class TaughtAction:
         for role in self.roles:
             before = {d.objects[d.role_map[role]] for d in self.demonstrations}
             now = demo.objects[demo.role_map[role]]
-            if now not in before:
+            if now not in before and not _kin(vocabulary, now, before):
                 raise LearningError(
                     f"in this demonstration ?{role} is a {now}, in the earlier ones a "
                     f"{', '.join(sorted(before))}: teach it as an action of its own"
@@ -320,3 +324,13 @@ def change_from_json(data: Mapping[str, Any]) -> Change:
         return _LITERAL_KINDS[kind](literal_from_json(data["literal"]))
     known = ", ".join(["generalise", "specialise", "rename", *_LITERAL_KINDS])
     raise ModelError(f"unknown change kind {kind!r}; known: {known}")
+
+
+def _kin(vocabulary: Vocabulary | None, kind: str, others: set[str]) -> bool:
+    """Whether the types share an ancestor below PDDL's root type."""
+    if vocabulary is None:
+        return False
+    shared = set(vocabulary.ancestors(kind))
+    for other in others:
+        shared &= set(vocabulary.ancestors(other))
+    return bool(shared - {ROOT_TYPE})

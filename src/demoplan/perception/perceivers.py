@@ -14,9 +14,12 @@ Camera perception, step by step:
    rectangle its centre must be in for its points to fit a cube of its size whose faces seen
    are turned to the camera, less the centres the free space in front of them rules out; and
    the free space over its top;
-6. drop any two blocks that would fill the same space (one of them is wrong, which one is not
+6. per block, from the band of points under its highest: its shape and its footprint's width,
+   when they show (a ridge is a roof; a top face seen whole is a disc or a square, a square a
+   cube or a slab by its height); a block whose shape or width is not the scene's is not used;
+7. drop any two blocks that would fill the same space (one of them is wrong, which one is not
    known);
-7. `observe.to_percept` assigns levels, supports and zones, and decides `empty` and `clear`
+8. `observe.to_percept` assigns heights, supports and zones, and decides `empty` and `clear`
    only where the frame's free space or the blocks accounted for show them.
 """
 
@@ -136,11 +139,17 @@ class CameraPerceiver:
     MIN_PIXELS = 12
     #: How far (m) a block's points may stick out of a cube of its size (depth noise).
     FIT_TOLERANCE = 0.005
+    #: How far (m) a footprint's width measured may be from the scene's before the block seen
+    #: is not the scene's: widths read up to ~4 mm narrow (edge pixels are lost to the mask's
+    #: opening), and sizes of one scene are 1 cm apart.
+    WIDTH_TOLERANCE = 0.007
 
     def __init__(self, camera: Camera, scene: Scene) -> None:
         self.camera = camera
         self.scene = scene
         self.timing = CameraTiming()
+        #: Blocks of the last frame whose shape or width seen is not the scene's, and why.
+        self.refused: dict[str, str] = {}
 
     def percept(self) -> Percept:
         return self.look()[1]
@@ -176,14 +185,21 @@ class CameraPerceiver:
 
     def _observe(self, frame: Frame, space: FrameSpace) -> list[Observation]:
         found = []
+        self.refused = {}
         least = min(b.height for b in self.scene.blocks) if self.scene.blocks else 0.045
         for blob in self._blobs(frame):
+            block = self._block(blob.colour)
             obs = _measure(
-                blob, frame, space, self.scene.table.height, self._block(blob.colour), least,
-                self.FIT_TOLERANCE,
-            )  # fmt: skip
-            if obs is not None:
-                found.append(obs)
+                blob, frame, space, self.scene.table.height, block, least, self.FIT_TOLERANCE
+            )
+            if obs is None:
+                continue
+            unlike = _unlike(obs, block, self.WIDTH_TOLERANCE)
+            if unlike:
+                # Not the scene's block of this colour: nothing it says about it can be used.
+                self.refused[block.name] = unlike
+                continue
+            found.append(obs)
         return _without_collisions(found)
 
     def _block(self, colour: str) -> Block:
@@ -245,6 +261,18 @@ class CameraPerceiver:
             if _centre_region(xy, size, self.FIT_TOLERANCE) is not None:
                 rows, cols = joined_rows, joined_cols
         return _Blob(colour, rows, cols, blurred)
+
+
+def _unlike(obs: Observation, block: Block, tolerance: float) -> str:
+    """How a block seen differs from the scene's block of its colour ("" when it does not)."""
+    if obs.shape is not None and obs.shape is not block.shape:
+        return f"the camera sees a {obs.shape.value}, the scene says a {block.shape.value}"
+    if obs.width is not None and abs(obs.width - block.size) > tolerance:
+        return (
+            f"the camera sees it {obs.width * 100:.1f} cm wide, the scene says "
+            f"{block.size * 100:.1f} cm"
+        )
+    return ""
 
 
 def _denoised(rgb: np.ndarray) -> np.ndarray:
@@ -320,8 +348,6 @@ def _measure(
     ceiling = _ceiling(space, column, table + top, least)
     free = ceiling is not None and ceiling <= table + top + least / 2
     shape, width = _form(points[:, :2], heights, tolerance + jitter, free)
-    if shape is not None and shape is not block.shape:
-        return None  # the frame shows another shape than the scene's block of this colour
     return Observation(
         block.name,
         blob.colour,
@@ -588,8 +614,8 @@ def _form(
     ridge, a thin strip with free space over it (under a block, the strip seen may be just the
     upper edge of a side); every other shape's is its top face. The top face tells a shape only
     when it is seen whole (its rectangle about square; a face half hidden behind a block on it
-    is not): a disc is as wide in every direction, a square face √2 times as wide across its
-    diagonal as across its sides. A flat face is a slab's
+    is not): a disc is as wide in every direction and fills π/4 of its rectangle, a square face
+    is √2 times as wide across its diagonal as across its sides. A flat face is a slab's
     when the block's whole height, from the table, is low for its width, and a cube's when the
     points seen of it already span most of its width in height."""
     ranked = np.sort(heights)
@@ -606,12 +632,15 @@ def _form(
         return None, None  # part of the face is hidden: neither its shape nor its width shows
     # Across every direction, a disc is as wide as its diameter; a square face, from its side
     # to its diagonal (√2 times as wide). Its middle may be hidden under a block on it: the
-    # extremes are at its rim.
-    low, high = _ends(band @ _DIRECTIONS)
-    widths = high - low
+    # extremes are at its rim, so every point counts (a few points make a square's corner).
+    # A disc also fills only π/4 of its rectangle; a square face seen whole fills all of it,
+    # but one partly hidden under a block on it can fill as little.
+    projected = band @ _DIRECTIONS
+    widths = projected.max(axis=0) - projected.min(axis=0)
     spread = float(widths.max() / widths.min())
-    if spread < _ROUND:
-        return Shape.DISC, float(np.median(widths))
+    fill = float(cv2.contourArea(cv2.convexHull(band))) / (narrow * long)
+    if spread < _ROUND and fill < _DISC_FILL:
+        return Shape.DISC, long
     if spread < _SQUARE_SPREAD:
         return None, None
     width = (narrow + long) / 2  # the rectangle of a square face is the face
@@ -634,9 +663,11 @@ _RIDGE_RATIO = 0.3
 _SQUARE = 0.88
 _LEAST_WIDTH = 0.015
 #: The widest over the narrowest a face is across every direction, at most for a disc (1) and
-#: at least for a square (√2).
-_ROUND = 1.15
+#: at least for a square (√2), and how much of its rectangle a disc fills at most (π/4);
+#: measured in the cell: discs 1.03–1.16 and 0.79–0.85, squares 1.2–1.75 and 0.6–0.98.
+_ROUND = 1.17
 _SQUARE_SPREAD = 1.25
+_DISC_FILL = 0.88
 _DIRECTIONS = np.stack(
     [np.cos(np.deg2rad(np.arange(0, 180, 5))), np.sin(np.deg2rad(np.arange(0, 180, 5)))]
 ).astype(np.float32)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from demoplan.scene.model import Block, Scene, Shape
-from demoplan.world.cell import COLOURS
+from demoplan.world.cell import COLOURS, shape_predicate_name
 from demoplan.world.model import Atom, State
 
 
@@ -11,7 +11,10 @@ def attribute_atoms(block: Block, scene: Scene) -> dict[Atom, bool]:
     """What a block is, whatever it stands on: its colour and shape (each a one-place predicate,
     true for its own value and false for the others) and which blocks it is smaller than."""
     values = {Atom(colour, (block.name,)): colour == block.colour for colour in COLOURS}
-    values |= {Atom(shape.value, (block.name,)): shape is block.shape for shape in Shape}
+    values |= {
+        Atom(shape_predicate_name(shape.value), (block.name,)): shape is block.shape
+        for shape in Shape
+    }
     values |= {
         Atom("smaller", (block.name, other.name)): block.smaller_than(other)
         for other in scene.blocks
@@ -38,5 +41,10 @@ def scene_state(scene: Scene) -> State:
 
 
 def scene_objects(scene: Scene) -> dict[str, str]:
-    """The symbolic objects of a scene: its blocks and zones, with their types."""
-    return {**{b.name: "block" for b in scene.blocks}, **{z.name: "zone" for z in scene.zones}}
+    """The symbolic objects of a scene: its blocks and zones, with their types. A block's type
+    is its shape's, a kind of block (a slab, a roof, a disc), or `block` for a cube, the cell's
+    plain block."""
+    return {
+        **{b.name: "block" if b.shape is Shape.CUBE else b.shape.value for b in scene.blocks},
+        **{z.name: "zone" for z in scene.zones},
+    }

@@ -308,7 +308,7 @@ class Workbench:
             saved = SavedAction(action, taught.skill, (taught.recording,))
             verb = "learned"
         else:
-            action = existing.action.with_demonstration(demo)
+            action = existing.action.with_demonstration(demo, self.vocabulary)
             action.model(self.vocabulary)
             saved = SavedAction(
                 action,

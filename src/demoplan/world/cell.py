@@ -15,6 +15,12 @@ SHAPES = ("cube", "slab", "roof", "disc")
 
 BLOCK = TypeDef("block", phrase="the {name}", lifted="the block")
 ZONE = TypeDef("zone", phrase="zone {name}", lifted="zone {name}")
+#: Kinds of block by shape, typed as iRoPro types objects by their dimensions; a cube is a
+#: plain `block`. A parameter learned from blocks of two kinds is a `block`.
+KINDS = tuple(
+    TypeDef(shape, parent="block", phrase="the {name}", lifted=f"the {shape}")
+    for shape in ("slab", "roof", "disc")
+)
 
 
 def colour_predicate(colour: str) -> Predicate:
@@ -22,15 +28,24 @@ def colour_predicate(colour: str) -> Predicate:
 
 
 def shape_predicate(shape: str) -> Predicate:
+    """`(roof-shaped ?b)`: "the block is a roof". Named apart from the kinds of block (types),
+    which PDDL keeps in another namespace but planners warn about."""
     article = "an" if shape[0] in "aeiou" else "a"
-    return Predicate(shape, (Param("b", "block"),), f"{{b}} is {article} {shape}", family="shape")
+    return Predicate(
+        shape_predicate_name(shape), (Param("b", "block"),), f"{{b}} is {article} {shape}",
+        family="shape",
+    )  # fmt: skip
+
+
+def shape_predicate_name(shape: str) -> str:
+    return f"{shape}-shaped"
 
 
 def cell_vocabulary(colours: tuple[str, ...] = COLOURS) -> Vocabulary:
     """Blocks on zones, stacked blocks, empty zones, a held block, and what each block is: its
     colour, its shape, and which blocks it is smaller than."""
     return Vocabulary.of(
-        [BLOCK, ZONE],
+        [BLOCK, ZONE, *KINDS],
         [
             Predicate("at", (Param("b", "block"), Param("z", "zone")), "{b} is on {z}"),
             Predicate("empty", (Param("z", "zone"),), "{z} is empty"),
