@@ -126,6 +126,12 @@ def diagnose(
     )
 
 
+#: Attributes that change what the physics does with an object (what can stand on it): of
+#: two conditions that explain a failure equally, one on these comes first. A colour never
+#: made a block slide off.
+PHYSICAL_FAMILIES = frozenset({"shape"})
+
+
 def _blame(pre: State, predicted: State, observed: State) -> dict[str, float]:
     """How much each object is to blame for the step's outcome: the share of the changes the
     model predicted about it that did not happen (1 when there were none, but it changed
@@ -170,6 +176,9 @@ def _missing_preconditions(
                 continue
             ground = atom.substitute(binding)
             relevance = sum(blame.get(a, 0.0) for a in ground.args) / max(1, len(ground.args))
+            predicate = vocabulary.predicates.get(atom.predicate)
+            if predicate is not None and predicate.family in PHYSICAL_FAMILIES:
+                relevance += 0.05
             out.append(
                 Suggestion(
                     SuggestionKind.MISSING_PRECONDITION,
