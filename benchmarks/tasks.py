@@ -9,12 +9,15 @@ from randomised layouts.
   accepted suggestion per action).
 * Layouts: the task's zones (same names) at random reachable places at least 14 cm apart; the
   blocks placed at random, on zones or on each other (stacks up to 3), for the tower and the
-  sorting; for the swap the red and the blue block on two random zones, the goal swapping them.
+  sorting; for the swap the red and the blue block on two random zones, the goal swapping them;
+  for the Tower of Hanoi and the house, the blocks on random zones stacked as the task's rule
+  allows (a disc only on a larger one; nothing on the roof), the goal the task's own.
   Each layout is perceived with the camera, planned with every taught action, and executed with
   monitoring (replanning on change).
 * Judged by this script: each block's support (a zone or a block) from the simulator's poses,
   the goal checked on those; the optimal plan length by a breadth-first search over supports
-  (any clear block onto an empty zone or a clear block), not by the planner graded.
+  (any clear block onto an empty zone or a clear block, within the task's rule), not by the
+  planner graded.
 
 Results go to docs/benchmarks.md, between `<!-- tasks:start -->` and `<!-- tasks:end -->`.
 """
@@ -360,11 +363,15 @@ def markdown(args: argparse.Namespace, figures: dict[str, TaskFigures]) -> str:
         "Fast Downward with every taught action (LAMA's first plan, the workbench's default), "
         "the monitoring executor. The fewest steps the taught actions allow come from Fast "
         "Downward's optimal search on the same task (`demoplan do --optimal` plans so); the "
-        "fewest with any move (a clear block onto an empty zone or a clear block) from this "
-        "script's breadth-first search, which the taught actions may not all allow: the "
-        "tower's stack starts from a zone and its unstack ends on one, so no action moves a "
-        "block from one block to another. The verdict is this script's own (supports from the "
-        "simulator's poses), not the perceiver's.",
+        "fewest with any move (a clear block onto an empty zone or a clear block; for Hanoi "
+        "only a smaller disc on a larger one, for the house nothing on the roof) from this "
+        "script's breadth-first search, which the taught actions may not all allow: `stack` "
+        "starts from a zone and `unstack` ends on one, so no action moves a block from one "
+        "block to another. The house's suggestion is the one its first run needs: the first "
+        "plan puts a block on the roof, it slides off, and the person accepts 'the block ?to "
+        "is not a roof'. The verdict is this script's own (supports from the simulator's "
+        "poses, heights from the shapes' proportions as this script knows them), not the "
+        "perceiver's.",
         END,
     ]
     return "\n".join(lines)

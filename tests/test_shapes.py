@@ -309,12 +309,11 @@ def test_the_diagnosis_blames_the_roof_a_block_slid_off() -> None:
         if a.predicate not in ("at", "empty", "clear")}  # fmt: skip
     places = state(("at", slab, "D"), ("at", roof, "M"), ("at", cube, "A"))
     clear = state(("clear", slab), ("clear", roof), ("clear", cube))
-    pre = attributes | places | clear
-    predicted = (pre - {Atom("at", (slab, "D")), Atom("clear", (roof,))}) | {
-        Atom("on", (slab, roof)),
-        Atom("empty", ("D",)),
-    }
-    observed = (pre - {Atom("at", (slab, "D"))}) | {Atom("at", (slab, "M")), Atom("empty", ("D",))}
+    pre = frozenset(attributes) | places | clear
+    predicted = (pre - {Atom("at", (slab, "D")), Atom("clear", (roof,))}) | state(
+        ("on", slab, roof), ("empty", "D")
+    )
+    observed = (pre - {Atom("at", (slab, "D"))}) | state(("at", slab, "M"), ("empty", "D"))
     objects = {slab: "slab", roof: "roof", cube: "block", "A": "zone", "D": "zone", "M": "zone"}
     result = diagnose(
         op, [slab, "D", roof], pre, predicted, observed, action.demonstrations, vocabulary, objects

@@ -31,6 +31,7 @@ from studio_browser import (
     teach_final_move,
     world_to_screen,
 )
+from test_shapes import MIXED
 
 pytestmark = pytest.mark.slow
 TABLE = 0.75
@@ -308,3 +309,58 @@ def test_off_loopback_the_token_is_required(browser: Browser, tmp_path: Path) ->
         page.close()
     finally:
         server.close()
+
+
+def test_blocks_of_every_shape_are_drawn_as_they_are(
+    browser: Browser, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    """A cell with a slab, a cube, a roof and two discs: the page says where each stands, and
+    the 3D view draws each in its shape, where the simulator has it."""
+    folder = tmp_path_factory.mktemp("shapes")
+    scene = folder / "shapes.toml"
+    scene.write_text(MIXED)
+    server = Studio(folder / "library", scene=scene)
+    try:
+        page = open_page(browser, server)
+        seen = page.locator("#seen")
+        expect(seen).to_contain_text("the green roof is on the blue block", timeout=30_000)
+        expect(seen).to_contain_text("the orange disc is on the yellow disc")
+        expect(seen).to_contain_text("the blue block is on the red slab")
+        screen_position(page, "block:green_roof")  # the view has placed the blocks
+        scene_id = page.eval_on_selector(".cell-view", "e => e.id.slice(1)")
+        drawn = page.evaluate(
+            """id => {
+                const c = getElement(id), out = {};
+                for (const o of c.objects.values()) {
+                    const m = o.mesh;
+                    if (!m || !m.name.startsWith("block:") || !m.visible) continue;
+                    m.geometry.computeBoundingBox();
+                    const b = m.geometry.boundingBox.clone().applyMatrix4(m.matrixWorld);
+                    out[m.name.slice(6)] = [m.geometry.type, b.max.z, b.min.z];
+                }
+                return out;
+            }""",
+            scene_id,
+        )
+        shot(page, "shapes")
+    finally:
+        server.close()
+    kinds = {name: kind for name, (kind, _, _) in drawn.items()}
+    assert kinds == {
+        "red_slab": "BoxGeometry",
+        "blue_block": "BoxGeometry",
+        "green_roof": "ExtrudeGeometry",
+        "yellow_disc": "CylinderGeometry",
+        "orange_disc": "CylinderGeometry",
+        "purple_roof": "ExtrudeGeometry",
+    }
+    # Tops and bottoms as the scene file's sizes put them (heights 0.3, 1, 0.5 of the widths).
+    slab, cube, roof = 0.075 * 0.3, 0.045, 0.055 * 0.5
+    for name, (bottom, top) in {
+        "red_slab": (0.0, slab),
+        "blue_block": (slab, slab + cube),
+        "green_roof": (slab + cube, slab + cube + roof),
+        "yellow_disc": (0.0, 0.065 * 0.35),
+    }.items():
+        _, high, low = drawn[name]
+        assert abs(low - TABLE - bottom) < 0.004 and abs(high - TABLE - top) < 0.004, name

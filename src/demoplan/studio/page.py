@@ -12,6 +12,7 @@ import json
 import math
 import time
 from collections.abc import Awaitable, Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -22,7 +23,7 @@ from demoplan.errors import DemoplanError
 from demoplan.execution.result import Outcome
 from demoplan.induction.action import Generalise, Specialise
 from demoplan.induction.evidence import Support
-from demoplan.scene.model import COLOURS, Block
+from demoplan.scene.model import COLOURS, Block, Shape, colour_of
 from demoplan.studio.arm import Arm
 from demoplan.studio.arrangement import Arrangement
 from demoplan.studio.session import StudioSession
@@ -182,12 +183,16 @@ class StudioPage:
                     zone.x + zone.size / 2 + 0.02, zone.y, table.height + 0.01
                 )
             self.blocks: dict[str, Any] = {}
+            #: Per block, how its drawing sits in the block's body frame (see `Drawn`).
+            self.drawn: dict[str, Drawn] = {}
+            # Every colour of the cell has a block (the scene's, or a spare cube for a stranger).
+            placed = {b.colour: b for b in scene.blocks}
             for colour, rgb in COLOURS.items():
-                name = f"{colour}_block"
-                size = next((b.size for b in scene.blocks if b.name == name), Block(colour).size)
-                box = self.view.box(size, size, size).material(hex_colour(rgb)).draggable()
-                box.with_name(BLOCK_PREFIX + name).visible(False)
-                self.blocks[name] = box
+                block = placed.get(colour, Block(colour))
+                drawn = draw_block(self.view, block, hex_colour(rgb))
+                drawn.object.draggable().with_name(BLOCK_PREFIX + block.name).visible(False)
+                self.blocks[block.name] = drawn.object
+                self.drawn[block.name] = drawn
             self.arm = Arm(self.arm_parts)
             with self.view.group() as cup:
                 # The suction cup: a cylinder along its body's z axis (three.js draws along y).
@@ -229,8 +234,8 @@ class StudioPage:
             if pose is None:
                 box.visible(False)
             else:
-                (x, y, z), quaternion = pose
-                box.move(x, y, z).rotate_R(_rotation(quaternion)).visible(True)
+                position, rotation = self.drawn[name].placed(*pose)
+                box.move(*position).rotate_R(rotation).visible(True)
         arm = _rounded(shot.arm)
         if arm != self.sent.get("arm"):
             self.sent["arm"] = arm
@@ -549,11 +554,12 @@ class StudioPage:
                     zone.x + zone.size / 2 + 0.02, zone.y, table.height + 0.01
                 )
             self.goal_blocks: dict[str, Any] = {}
+            self.goal_drawn: dict[str, Drawn] = {}
             for name in self._blocks:
-                size = self._block_size(name)
-                rgb = COLOURS[name.removesuffix("_block")]
-                box = self.goal_scene.box(size, size, size).material(hex_colour(rgb))
-                self.goal_blocks[name] = box.draggable().with_name(GOAL_PREFIX + name)
+                block = self._block(name)
+                drawn = draw_block(self.goal_scene, block, hex_colour(COLOURS[block.colour]))
+                self.goal_blocks[name] = drawn.object.draggable().with_name(GOAL_PREFIX + name)
+                self.goal_drawn[name] = drawn
         # Close enough that the zones and the row of unplaced blocks fill the view.
         zones = self.session.scene.zones
         low_x = min((z.x - z.size / 2 for z in zones), default=cx)
@@ -584,9 +590,9 @@ class StudioPage:
             max((z.x + z.size / 2 for z in zones), default=self.session.scene.table.center[0]) + 0.1
         )
 
-    def _block_size(self, name: str) -> float:
+    def _block(self, name: str) -> Block:
         blocks = self.session.scene.blocks
-        return next((b.size for b in blocks if b.name == name), Block("red").size)
+        return next((b for b in blocks if b.name == name), Block(colour_of(name)))
 
     def _show_arrangement(self) -> None:
         scene = self.session.scene
@@ -595,15 +601,24 @@ class StudioPage:
         table = scene.table
         ys = [z.y for z in zones.values()] or [table.center[1]]
         middle, count = (min(ys) + max(ys)) / 2, len(self.goal_blocks)
+        upright = (1.0, 0.0, 0.0, 0.0)
         for i, (name, box) in enumerate(self.goal_blocks.items()):
-            size = self._block_size(name)
+            height = self._block(name).height
             if name in placed:
                 zone, level = placed[name]
                 z = zones[zone]
-                box.move(z.x, z.y, table.height + size / 2 + level * size)
+                # On what stands under it in its stack: the heights of those blocks.
+                base = sum(
+                    self._block(other).height
+                    for other, (their_zone, their_level) in placed.items()
+                    if their_zone == zone and their_level < level
+                )
+                centre = (z.x, z.y, table.height + base + height / 2)
             else:  # in a row in front of the zones: not part of the goal
                 y = middle + (i - (count - 1) / 2) * 0.08
-                box.move(self._tray_x(), y, table.height + size / 2)
+                centre = (self._tray_x(), y, table.height + height / 2)
+            position, rotation = self.goal_drawn[name].placed(centre, upright)
+            box.move(*position).rotate_R(rotation)
         self.goal_rate.moving()
         said = self.arrangement.sentences(scene)
         self.arrangement_text.set_text(
@@ -940,6 +955,44 @@ def _rounded(value: Any) -> Any:
     if isinstance(value, (int, float, np.floating)):
         return round(float(value), 4)
     return tuple(_rounded(v) for v in value)
+
+
+@dataclass(frozen=True)
+class Drawn:
+    """A block drawn in a 3D view: the drawing, and where it sits in the block's body frame
+    (three.js draws a cylinder along its y axis, an extrusion from its outline's plane along
+    its z axis; the simulator's body has z up and its origin in the middle)."""
+
+    object: Any
+    #: The drawing's axes in the body frame (columns), and its origin there.
+    axes: tuple[tuple[float, float, float], ...] = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def placed(
+        self, position: Sequence[float], quaternion: Sequence[float]
+    ) -> tuple[tuple[float, float, float], list[list[float]]]:
+        """Where to move the drawing and how to turn it for a body at this pose."""
+        body = np.array(_rotation(quaternion))
+        axes = np.array(self.axes, dtype=float).T
+        x, y, z = np.asarray(position, dtype=float) + body @ np.array(self.origin)
+        return (float(x), float(y), float(z)), (body @ axes).tolist()
+
+
+def draw_block(view: Any, block: Block, colour: str) -> Drawn:
+    """A block in its shape: a box for a cube or a slab, a cylinder for a disc, a triangular
+    prism (ridge along the body's x axis) for a roof."""
+    width, height = block.size, block.height
+    if block.shape is Shape.DISC:
+        drawing = view.cylinder(width / 2, width / 2, height, 32).material(colour)
+        # The cylinder's y axis is the body's z.
+        return Drawn(drawing, axes=((1, 0, 0), (0, 0, 1), (0, -1, 0)))
+    if block.shape is Shape.ROOF:
+        outline = [[-width / 2, -height / 2], [width / 2, -height / 2], [0.0, height / 2]]
+        drawing = view.extrusion(outline, width).material(colour)
+        # The outline's plane is the body's y-z plane; it is extruded along the body's x axis,
+        # from the origin: the prism's middle is half its length further on.
+        return Drawn(drawing, axes=((0, 1, 0), (0, 0, 1), (1, 0, 0)), origin=(-width / 2, 0, 0))
+    return Drawn(view.box(width, width, height).material(colour))
 
 
 def _rotation(quaternion: Sequence[float]) -> list[list[float]]:
