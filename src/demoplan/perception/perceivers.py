@@ -347,7 +347,12 @@ def _measure(
         top = float(ranked[-1 - len(ranked) // 50])  # its ridge, not the middle of its slopes
     ceiling = _ceiling(space, column, table + top, least)
     free = ceiling is not None and ceiling <= table + top + least / 2
-    shape, width = _form(points[:, :2], heights, tolerance + jitter, free)
+    if blob.blurred or space.noise > _EXACT_DEPTH:
+        # Points moved by noise or a median filter: a face's outline and a ridge's slopes are
+        # not read from them.
+        shape, width = None, None
+    else:
+        shape, width = _form(points[:, :2], heights, tolerance, free)
     return Observation(
         block.name,
         blob.colour,
@@ -369,7 +374,7 @@ def _block_points(blob: _Blob, frame: Frame, space: FrameSpace) -> tuple[np.ndar
     """A blob's 3D points, and how far (m) depth noise may have moved them; None when too few
     have a depth."""
     raw = frame.depth[blob.rows, blob.cols]
-    if blob.blurred or space.noise > 0.0003:
+    if blob.blurred or space.noise > _EXACT_DEPTH:
         depth = _smoothed_depth(frame.depth, blob.rows, blob.cols)
     else:  # a clean depth image and sharp edges: each pixel's own depth is exact
         depth = np.where(raw > 0, raw, np.nan).astype(np.float32)
@@ -623,9 +628,21 @@ def _form(
     band = xy[heights >= top - _TOP_BAND].astype(np.float32)
     if len(band) < _LEAST_RIDGE_POINTS:
         return None, None
-    _, (a, b), _ = cv2.minAreaRect(band)
+    centre, (a, b), angle = cv2.minAreaRect(band)
     narrow, long = sorted((float(a), float(b)))
     if narrow < _RIDGE_RATIO * long and long >= _LEAST_WIDTH and free_above:
+        # A ridge, or what is left of a top face some of whose pixels were not read: a roof's
+        # slopes fall away from the ridge at its pitch, a cube's sides drop straight down at
+        # its edge.
+        along = np.deg2rad(angle if a >= b else angle + 90.0)
+        across = np.array([-np.sin(along), np.cos(along)])
+        distance = np.abs((xy - np.asarray(centre)) @ across)
+        middle = (distance > _SLOPE_FROM) & (distance < _SLOPE_TO * long)
+        if middle.sum() < _LEAST_RIDGE_POINTS:
+            return None, None
+        pitch = float(np.median((top - heights[middle]) / distance[middle]))
+        if not _PITCH[0] <= pitch <= _PITCH[1]:
+            return None, None
         _, (wa, wb), _ = cv2.minAreaRect(xy.astype(np.float32))
         return Shape.ROOF, max(float(wa), float(wb))
     if len(band) < _LEAST_TOP_POINTS or long < _LEAST_WIDTH or narrow < _SQUARE * long:
@@ -652,10 +669,18 @@ def _form(
     return None, width
 
 
+#: Depth noise (m) above which a frame's points do not show shapes (the depth is smoothed).
+_EXACT_DEPTH = 0.0003
 #: The band (m) under a block's highest point taken as its top.
 _TOP_BAND = 0.0025
 _LEAST_TOP_POINTS = 20
 _LEAST_RIDGE_POINTS = 8
+#: Where a roof's slopes are looked at: from this far (m) off the ridge line to this share of
+#: the ridge's length (a roof is as long as it is wide: its eaves are at half); and the drop
+#: per metre off the ridge they show (a roof's sides rise one in one).
+_SLOPE_FROM = 0.004
+_SLOPE_TO = 0.35
+_PITCH = (0.6, 1.6)
 #: A top band narrower than this share of its length is a ridge.
 _RIDGE_RATIO = 0.3
 #: A face's rectangle is seen whole when its sides are this close to equal, and at least

@@ -23,7 +23,7 @@ from demoplan.execution.result import Outcome
 from demoplan.induction import AddEffect, AddPrecondition, Policy
 from demoplan.induction.action import Generalise
 from demoplan.induction.evidence import Support
-from demoplan.scene.model import Block, Scene
+from demoplan.scene.model import Block, Scene, colour_of
 from demoplan.workbench import Event, EventKind, Fix, Workbench
 
 RED, BLUE = "red_block", "blue_block"
@@ -262,10 +262,12 @@ class PaperStudy:
     def _arrange(self, blocks: dict[str, str]) -> None:
         """The protocol's red and blue blocks where it needs them, the scene's others where
         the scene file has them."""
-        size = self.scene.blocks[0].size if self.scene.blocks else Block("red").size
+        # The red and blue cubes as large as the file has them, or as its first block.
+        sizes = {b.name: b.size for b in self.scene.blocks}
+        usual = self.scene.blocks[0].size if self.scene.blocks else Block("red").size
         kept = [b for b in self.scene.blocks if b.name not in (RED, BLUE)]
         placed = [
-            Block(name.removesuffix("_block"), zone=zone, size=size)
+            Block(colour_of(name), zone=zone, size=sizes.get(name, usual))
             for name, zone in blocks.items()
         ]
         self.bench.load_scene(replace(self.scene, blocks=(*kept, *placed)))
