@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import cv2
@@ -121,6 +121,8 @@ class _Blob:
     cols: np.ndarray
     #: Found in a median-filtered image: its edge pixels may belong to what is next to it.
     blurred: bool = False
+    #: Found in an image with noise in its colours: its outline is ragged.
+    grainy: bool = False
 
 
 class CameraPerceiver:
@@ -210,7 +212,8 @@ class CameraPerceiver:
         colours = sorted({b.colour for b in self.scene.blocks})
         if not colours:
             return []
-        rgb = _denoised(frame.rgb)
+        noise = image_noise(frame.rgb)
+        rgb = _denoised(frame.rgb, noise)
         hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
         depth = frame.depth
         rows, cols = np.nonzero(
@@ -240,7 +243,8 @@ class CameraPerceiver:
                 continue
             parts = _parts(rows[mine], cols[mine], self.MIN_PIXELS)
             if parts:
-                blobs.append(self._block_of(colour, parts, frame, rgb is not frame.rgb))
+                blob = self._block_of(colour, parts, frame, rgb is not frame.rgb)
+                blobs.append(replace(blob, grainy=noise >= _GRAINY))
         return blobs
 
     def _block_of(
@@ -275,14 +279,19 @@ def _unlike(obs: Observation, block: Block, tolerance: float) -> str:
     return ""
 
 
-def _denoised(rgb: np.ndarray) -> np.ndarray:
-    """The image, through a 5×5 median when it is very noisy — noise measured as what a 3×3
-    median takes off the grey image, robustly (RGB noise σ 25 reads ~12, σ 10 ~6) — so that
-    noise does not scatter the hues of a block's faces. Otherwise it passes unchanged: a median
-    would also wipe out the slivers of blocks seen between others."""
+def image_noise(rgb: np.ndarray) -> float:
+    """The image's noise: what a 3×3 median takes off the grey image, robustly (a rendered
+    frame reads 0, RGB noise σ 10 ~6, σ 25 ~12)."""
     grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
     residual = cv2.absdiff(grey, cv2.medianBlur(grey, 3))[::2, ::2]
-    if 1.4826 * float(np.median(residual)) < 8.0:
+    return 1.4826 * float(np.median(residual))
+
+
+def _denoised(rgb: np.ndarray, noise: float) -> np.ndarray:
+    """The image, through a 5×5 median when it is very noisy, so that noise does not scatter
+    the hues of a block's faces. Otherwise it passes unchanged: a median would also wipe out
+    the slivers of blocks seen between others."""
+    if noise < 8.0:
         return rgb  # clean, or noisy enough to scatter a hue by a few units only
     return np.asarray(cv2.medianBlur(rgb, 5))
 
@@ -347,9 +356,9 @@ def _measure(
         top = float(ranked[-1 - len(ranked) // 50])  # its ridge, not the middle of its slopes
     ceiling = _ceiling(space, column, table + top, least)
     free = ceiling is not None and ceiling <= table + top + least / 2
-    if blob.blurred or space.noise > _EXACT_DEPTH:
-        # Points moved by noise or a median filter: a face's outline and a ridge's slopes are
-        # not read from them.
+    if blob.blurred or blob.grainy or space.noise > _EXACT_DEPTH:
+        # Points moved by noise or a median filter, or an outline frayed by colour noise: a
+        # face's outline and a ridge's slopes are not read from them.
         shape, width = None, None
     else:
         shape, width = _form(points[:, :2], heights, tolerance, free)
@@ -645,8 +654,16 @@ def _form(
             return None, None
         _, (wa, wb), _ = cv2.minAreaRect(xy.astype(np.float32))
         return Shape.ROOF, max(float(wa), float(wb))
-    if len(band) < _LEAST_TOP_POINTS or long < _LEAST_WIDTH or narrow < _SQUARE * long:
-        return None, None  # part of the face is hidden: neither its shape nor its width shows
+    _, footprint, _ = cv2.minAreaRect(xy.astype(np.float32))
+    if (
+        len(band) < _LEAST_TOP_POINTS
+        or long < _LEAST_WIDTH
+        or narrow < _SQUARE * long
+        or long < _WHOLE * max(footprint)
+    ):
+        # Part of the face is hidden (behind a block in front, under one on it): neither its
+        # shape nor its width shows. A face seen whole spans what is seen of the block.
+        return None, None
     # Across every direction, a disc is as wide as its diameter; a square face, from its side
     # to its diagonal (√2 times as wide). Its middle may be hidden under a block on it: the
     # extremes are at its rim, so every point counts (a few points make a square's corner).
@@ -687,6 +704,9 @@ _RIDGE_RATIO = 0.3
 #: this wide (m).
 _SQUARE = 0.88
 _LEAST_WIDTH = 0.015
+_WHOLE = 0.85
+#: Image noise (see `image_noise`) from which a blob's outline is too ragged to tell shapes.
+_GRAINY = 2.0
 #: The widest over the narrowest a face is across every direction, at most for a disc (1) and
 #: at least for a square (√2), and how much of its rectangle a disc fills at most (π/4);
 #: measured in the cell: discs 1.03–1.16 and 0.79–0.85, squares 1.2–1.75 and 0.6–0.98.
