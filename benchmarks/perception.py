@@ -615,8 +615,9 @@ def report(
     below = [
         f"{name} {t.accuracy * 100:.2f} %"
         for name, t in tallies.items()
-        if name not in ("nominal", HIDING) and t.accuracy < 0.99
+        if name not in ("nominal", HIDING, SHAPES) and t.accuracy < 0.99
     ]
+    shaped = tallies.get(SHAPES, Tally())
     false_facts = sum(t.false_empty + t.false_clear for t in tallies.values())
     wrong = sum(t.wrong for t in tallies.values())
     lines = [
@@ -689,10 +690,16 @@ def report(
         "Verdicts: nominal predicates right "
         f"**{verdict(nominal.accuracy >= 0.999)}** ({nominal.accuracy * 100:.2f} % against "
         f"≥ 99.9 %), every condition ≥ 99 % **{verdict(not below)}** "
-        f"({'below: ' + '; '.join(below) if below else 'all of them'}), false empty or clear "
+        f"({'below: ' + '; '.join(below) if below else 'all of them'}; but the arm hiding a "
+        "block and the shapes, below), false empty or clear "
         f"facts **{verdict(false_facts == 0)}** ({false_facts} against 0; wrong atoms of any "
         f"kind, all conditions: {wrong}), frame time **{verdict(frame_ms <= 30)}**, real-time "
-        f"factor **{verdict(rtf >= 20)}**.",
+        f"factor **{verdict(rtf >= 20)}**. Shapes and sizes (no accuracy target: a block "
+        "under a wider one, or between two, can be hidden whole from one camera, as the arm "
+        "can hide one): wrong atoms "
+        f"**{verdict(shaped.wrong == 0)}** ({shaped.wrong} against 0), right "
+        f"{shaped.accuracy * 100:.2f} %, of the unknown atoms {shaped.about_unseen} of "
+        f"{shaped.unknown} about blocks not seen.",
         "",
         "Method: each scene is set directly in the simulator (blocks placed on zones or on each "
         "other, then 0.2 s of physics to settle; arm parked, or moved into view with the `Robot` "
