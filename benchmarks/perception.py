@@ -248,7 +248,6 @@ def true_state(scene: Scene, poses: dict[str, tuple[np.ndarray, np.ndarray]]) ->
     table = scene.table.height
     size = {b.name: b.size for b in scene.blocks}
     height = {b.name: height_of(b) for b in scene.blocks}
-    carries = {b.name: b.shape is not Shape.ROOF for b in scene.blocks}
     centre = {name: poses[name][0] for name in size}
     bottom = {name: centre[name][2] - height[name] / 2 for name in size}
     support: dict[str, str] = {}  # block -> "table" or the block under it
@@ -260,7 +259,6 @@ def true_state(scene: Scene, poses: dict[str, tuple[np.ndarray, np.ndarray]]) ->
             other
             for other in support
             if other != name
-            and carries[other]
             and abs(bottom[name] - (centre[other][2] + height[other] / 2)) < RESTING
             and np.hypot(*(centre[name][:2] - centre[other][:2])) < (size[name] + size[other]) / 2
         ]

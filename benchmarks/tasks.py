@@ -70,8 +70,8 @@ GOALS: dict[str, Supports] = {
 #: What may stand on what, as this script knows the tasks: a disc only on a larger disc (the
 #: Tower of Hanoi's rule), nothing on a roof (the physics: it slides off the ridge).
 RULES = {
-    "hanoi": lambda block, under: under.shape.carries and block.size < under.size,
-    "house": lambda block, under: under.shape.carries,
+    "hanoi": lambda block, under: under.shape.value != "roof" and block.size < under.size,
+    "house": lambda block, under: under.shape.value != "roof",
 }
 
 
@@ -219,7 +219,7 @@ def ruled_layout(task: CellTask, layout: Scene, rng: np.random.Generator) -> Sce
             piles[names[int(rng.integers(len(names)))]].append(name)
         arrangement: Supports = {}
         for zone, pile in piles.items():
-            pile.sort(key=lambda n: (not blocks[n].shape.carries, -blocks[n].size, n))
+            pile.sort(key=lambda n: (blocks[n].shape.value == "roof", -blocks[n].size, n))
             for below, above in zip([zone, *pile], pile, strict=False):
                 arrangement[above] = below
         if all(

@@ -13,15 +13,18 @@ import pytest
 from demoplan.demonstration.recording import Recording
 from demoplan.diagnosis import diagnose
 from demoplan.errors import InputError, LearningError, ModelError
+from demoplan.execution.symbolic import SymbolicWorld
 from demoplan.induction import Demonstration, Policy
 from demoplan.induction.action import TaughtAction
-from demoplan.perception import Observation
+from demoplan.perception import Observation, to_percept
 from demoplan.perception.perceivers import CameraPerceiver, PosePerceiver
+from demoplan.planning import Planner
 from demoplan.robots.sim import SimulatedCell
 from demoplan.scene import Block, Scene, load_scene
 from demoplan.scene.load import parse_scene
 from demoplan.scene.model import SceneError, Shape
 from demoplan.scene.state import scene_objects, scene_state
+from demoplan.workbench import Workbench
 from demoplan.world import cell_vocabulary
 from demoplan.world.model import Atom, neg, state
 from demoplan.world.task import Operator
@@ -236,7 +239,7 @@ def test_an_observation_keeps_its_shape_through_a_recording(tmp_path: Path) -> N
     )  # fmt: skip
     loaded = Recording.load(recording.save(tmp_path / "demo.npz"))
     assert loaded.before_blocks == (seen, blank)
-    assert loaded.before_blocks[0].height == pytest.approx(0.05)
+    assert loaded.before_blocks[0].shape is Shape.DISC
 
 
 # -- learning and diagnosis -----------------------------------------------------------------------
@@ -323,3 +326,49 @@ def test_the_diagnosis_blames_the_roof_a_block_slid_off() -> None:
     # block slide off; the slab's own shape comes after both.
     assert said[0] == neg("roof-shaped", "?to")
     assert said.index(neg("blue", "?to")) < said.index(neg("slab-shaped", "?obj"))
+
+
+def test_a_block_seen_low_that_no_block_holds_higher_is_not_said_to_rest_on_the_table() -> None:
+    """Its top seen 5 cm up and its lowest point 3.2 cm: on the table with its top 5 mm off,
+    or held up to a block higher, where no block is under it. Held is not ruled out, so
+    neither is it said to be on zone A."""
+    paper = load_scene()
+    scene = paper.with_blocks(Block("red", "A"), Block("blue", "D"))
+    a, d = scene.zone("A"), scene.zone("D")
+    red = Observation("red_block", "red", a.x, a.y, 0.05, bottom=0.032)
+    blue = Observation("blue_block", "blue", d.x, d.y, 0.045, bottom=0.0)
+    percept = to_percept([red, blue], scene)
+    assert percept.holds(Atom("at", ("red_block", "A"))) is None
+    assert percept.holds(Atom("empty", ("A",))) is not True
+    assert percept.holds(Atom("at", ("blue_block", "D"))) is True
+
+
+def test_what_rests_on_a_roof_is_not_ruled_out(tmp_path: Path) -> None:
+    """Nothing stays on a roof in a scene the cell sets out, but a wide slab set down on one
+    can rest on its ridge: the roof is then not said to be clear."""
+    paper = load_scene()
+    scene = paper.with_blocks(
+        Block("purple", "M", size=0.07, shape=Shape.ROOF),
+        Block("red", "D", size=0.08, shape=Shape.SLAB),
+    )
+    with SimulatedCell(scene) as cell:
+        m = scene.zone("M")
+        cell.put_block("red_slab", m.x, m.y)
+        cell.advance(1.0)
+        slab = cell.block_poses()["red_slab"][0]
+        assert slab[2] - scene.table.height > 0.035  # the simulator has it up on the roof
+        percept = cell.camera_perceiver().percept()
+    assert percept.holds(Atom("clear", ("purple_roof",))) is not True
+    assert percept.holds(Atom("empty", ("D",))) is True
+
+
+def test_a_block_taken_out_and_put_back_keeps_its_shape(planner: Planner) -> None:
+    paper = load_scene()
+    scene = paper.with_blocks(
+        Block("red", "D", size=0.075, shape=Shape.SLAB), Block("blue", "A", shape=Shape.DISC)
+    )
+    bench = Workbench(SymbolicWorld(scene), planner)
+    bench.arrange({"red_slab": "D"})
+    bench.arrange({"red_slab": "D", "blue_disc": "A"})
+    assert bench.scene.block("blue_disc").shape is Shape.DISC
+    assert bench.scene.block("red_slab").size == 0.075

@@ -336,7 +336,8 @@ def test_blocks_of_every_shape_are_drawn_as_they_are(
                     if (!m || !m.name.startsWith("block:") || !m.visible) continue;
                     m.geometry.computeBoundingBox();
                     const b = m.geometry.boundingBox.clone().applyMatrix4(m.matrixWorld);
-                    out[m.name.slice(6)] = [m.geometry.type, b.max.z, b.min.z];
+                    const x = (b.min.x + b.max.x) / 2, y = (b.min.y + b.max.y) / 2;
+                    out[m.name.slice(6)] = [m.geometry.type, b.max.z, b.min.z, x, y];
                 }
                 return out;
             }""",
@@ -345,7 +346,7 @@ def test_blocks_of_every_shape_are_drawn_as_they_are(
         shot(page, "shapes")
     finally:
         server.close()
-    kinds = {name: kind for name, (kind, _, _) in drawn.items()}
+    kinds = {name: kind for name, (kind, *_) in drawn.items()}
     assert kinds == {
         "red_slab": "BoxGeometry",
         "blue_block": "BoxGeometry",
@@ -362,5 +363,11 @@ def test_blocks_of_every_shape_are_drawn_as_they_are(
         "green_roof": (slab + cube, slab + cube + roof),
         "yellow_disc": (0.0, 0.065 * 0.35),
     }.items():
-        _, high, low = drawn[name]
+        _, high, low, _, _ = drawn[name]
         assert abs(low - TABLE - bottom) < 0.004 and abs(high - TABLE - top) < 0.004, name
+    # Over the zones the file puts them on (the stacks on D and A, the lone roof on M).
+    zones = {"red_slab": (0.62, -0.15), "green_roof": (0.62, -0.15), "yellow_disc": (0.62, -0.55),
+             "orange_disc": (0.62, -0.55), "purple_roof": (0.47, -0.35)}  # fmt: skip
+    for name, (x, y) in zones.items():
+        _, _, _, seen_x, seen_y = drawn[name]
+        assert abs(seen_x - x) < 0.006 and abs(seen_y - y) < 0.006, name

@@ -49,7 +49,8 @@ USED = {
 #: The suggestions the person accepts: the house's lessons never put anything on the roof, the
 #: first plan does, and the block slides off.
 FIXES = {"house": ["add the condition 'the block ?to is not a roof'"]}
-#: Where the first good plan found (the workbench's default) is longer than the fewest.
+#: Where the first good plan found (the workbench's default: LAMA with this Fast Downward) is
+#: longer than the fewest.
 FIRST_PLAN = {"house": 9}
 
 
@@ -188,9 +189,11 @@ def test_each_task_in_the_cell(name: str, planner: Planner) -> None:
                 zone = task.scene.zone(under)
                 assert abs(x - zone.x) < zone.size / 2 and abs(y - zone.y) < zone.size / 2
             else:
-                half = task.scene.block(under).size / 2
+                lower = task.scene.block(under)
                 below = truth[under]
-                assert abs(x - below[0]) < half and abs(y - below[1]) < half and z > below[2]
+                resting = (task.scene.block(block).height + lower.height) / 2
+                assert abs(x - below[0]) < lower.size / 2 and abs(y - below[1]) < lower.size / 2
+                assert abs(z - below[2] - resting) < 0.005
 
 
 @pytest.mark.slow

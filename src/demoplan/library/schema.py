@@ -71,6 +71,8 @@ class SkillJson(_Strict):
     carry_speed: Annotated[float, Field(gt=0)]
     descent_speed: Annotated[float, Field(gt=0)]
     source: str = ""
+    #: Saved before blocks had heights of their own: the cell's cube, 4.5 cm.
+    carried_height: Annotated[float, Field(gt=0)] = 0.045
 
 
 class ActionJson(_Strict):

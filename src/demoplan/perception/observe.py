@@ -4,17 +4,22 @@ A perceiver reports each block it sees as an `Observation`: where its centre may
 highest and lowest points seen of it, and how high its top can be at most. `to_percept` turns
 those into a `Percept` over the work-cell vocabulary — `at(b, z)` for a block resting on a
 zone, `on(x, y)` for one resting on another block, `empty(z)`, `clear(b)`, `held(b)` for a
-block in the air, and each block's colour — in which every atom is seen true, seen false or
-unknown.
+block in the air, and what each block is (its colour, its shape, which blocks it is smaller
+than: the scene's record of it, which the camera checks) — in which every atom is seen true,
+seen false or unknown.
+
+Blocks have heights of their own: a block rests on the table, or on a block whose top is at its
+bottom; the heights its bottom may rest at are the sums of the heights of the blocks that could
+be under it.
 
 Nothing is concluded from not seeing something:
 * a block that is not seen is unknown, not absent: the facts about it are unknown, and so are
   the facts it could falsify — a zone it could stand on is not reported empty, a block it could
   stand on is not reported clear — unless the frame shows free space where it would have to be
   (`space.no_block_rests`), or every block is accounted for elsewhere;
-* a block seen in part gets only the facts its parts decide: a level when one level alone fits
-  the points seen and the free space above them, a zone when every centre those points allow
-  lies in that zone, a support when one block alone can be under it.
+* a block seen in part gets only the facts its parts decide: a height when one alone fits the
+  points seen and the free space above them, a zone when every centre those points allow lies
+  in that zone, a support when one block alone can be under it.
 """
 
 from __future__ import annotations
@@ -43,9 +48,16 @@ from demoplan.world.percept import Percept
 __all__ = ["Observation", "Percept", "bases", "scene_objects", "to_percept", "unreadable"]
 
 BLOCK_SIZE = 0.045
-#: A block rests on a base (0 = the table) when its top is within this many heights of the
-#: scene's lowest block of the base plus its own height.
+#: A block rests on a base (0 = the table) when its top is within this many heights (its own,
+#: or the scene's lowest block's, whichever is more) of the base plus its own height.
 LEVEL_TOLERANCE = 0.3
+#: Free space seen from this share of the scene's lowest block's height over a block's top
+#: up says nothing stands on it (that block would fill it) and no suction cup holds it (the cup
+#: is longer).
+FREE_ABOVE = 0.75
+#: The least slack (m) on a height, whatever the blocks' heights: a top measured further off in
+#: a noisy frame would put a resting block in the air.
+LEAST_SLACK = 0.008
 #: Stacks considered: up to this many blocks under a block (above any stack the arm builds).
 MAX_BELOW = MAX_STACK + 2
 
@@ -66,8 +78,8 @@ class Observation:
     size: float = BLOCK_SIZE
     #: The lowest point seen of it.
     bottom: float | None = None
-    #: The height from which the space right above it is seen free, up to a block higher:
-    #: its top is lower than that, and nothing (no block, no suction cup) is on it.
+    #: The height from which the space right above it is seen free, up to the scene's lowest
+    #: block higher: its top is lower than that, and nothing (no block, no suction cup) is on it.
     ceiling: float | None = None
     spread_x: float = 0.0
     spread_y: float = 0.0
@@ -102,7 +114,7 @@ class Observation:
     def free_above(self, least: float) -> bool:
         """Whether the space over its top is seen free, so nothing (no block of the scene, whose
         lowest is `least` high, and no suction cup) stands or holds on it."""
-        return self.ceiling is not None and self.ceiling <= self.top + least / 2
+        return self.ceiling is not None and self.ceiling <= self.top + FREE_ABOVE * least
 
 
 #: Heights are compared in micrometres, as whole numbers: a base is the sum of the heights
@@ -116,8 +128,10 @@ def micrometres(metres: float) -> Micrometres:
 
 def stack_heights(scene: Scene, name: str) -> tuple[Micrometres, ...]:
     """The heights at which a block's bottom may rest: the table (0), or the top of a stack of
-    other blocks of the scene, each able to carry one (no roof), at most `MAX_BELOW` of them."""
-    others = [micrometres(b.height) for b in scene.blocks if b.name != name and b.shape.carries]
+    other blocks of the scene, at most `MAX_BELOW` of them. A roof is among them: nothing stays
+    on its ridge in a scene the cell sets out, but a block can lean on one, and what the frame
+    does not show is not ruled out."""
+    others = [micrometres(b.height) for b in scene.blocks if b.name != name]
     sums = {
         sum(below)
         for count in range(min(len(others), MAX_BELOW) + 1)
@@ -131,7 +145,7 @@ def bases(
 ) -> tuple[Micrometres, ...]:
     """The heights its bottom may rest at: those that put its top between the highest point
     seen of it and the highest its top can be. None fits: it is in the air."""
-    slack = tolerance * _least_height(scene)
+    slack = max(tolerance * _least_height(scene), tolerance * obs.height, LEAST_SLACK)
     return tuple(
         base
         for base in stack_heights(scene, obs.name)
@@ -195,7 +209,7 @@ def _unknown_supports(
 
 def unreadable(scene: Scene, fault: str) -> Percept:
     """The percept of a frame that could not be read: everything unknown but what the scene
-    itself says (each block's colour)."""
+    itself says (what each block is: its colour, shape and `smaller`)."""
     return replace(to_percept([], scene), fault=fault)
 
 
@@ -310,7 +324,14 @@ class _Judge:
             kept = tuple(b for b in where.bases if b == 0 or self._supports(name, b))
             if kept and kept != where.bases:
                 where.bases, dropped = kept, True
-                where.held = _held(kept, where.free_above)
+                # At a height it was dropped from it would be held in the air: on the table it
+                # is only when no suction cup can be on it (free space over its top). Above
+                # it, it rests on a block or is held there, as for any block seen at one height.
+                where.held = (
+                    _held(kept, where.free_above)
+                    if kept != (0,)
+                    else (False if where.free_above else None)
+                )
         return dropped
 
     def _find_supports(self) -> None:
@@ -362,13 +383,18 @@ class _Judge:
                         where.held = None
                         puzzling.add(name)
                     changed = True
+        # A block with another standing on it has no suction cup on its top: it is not held.
+        carrying = {w.below for w in self.where.values() if w.below is not None}
+        for name in carrying:
+            if self.where[name].held is None and self.where[name].bases:
+                self.where[name].held = False
 
     def _sure_support(self, name: str, base: Micrometres) -> str | None:
         upper = self.where[name]
         if upper.area is None:
             return None
         for other, w in self.where.items():
-            if other == name or w.held is True or not self.blocks[other].shape.carries:
+            if other == name or w.held is True:
                 continue
             close = min(self._size(name), self._size(other)) / 2
             level = w.bases == (base - self.height[other],)
@@ -385,7 +411,7 @@ class _Judge:
         upper = self.where[name]
         result = []
         for other, w in self.where.items():
-            if other == name or w.held is True or not self.blocks[other].shape.carries:
+            if other == name or w.held is True:
                 continue
             if base - self.height[other] not in w.bases:
                 continue
@@ -457,7 +483,7 @@ class _Judge:
         return None
 
     def _on(self, name: str, other: str) -> bool | None:
-        if name == other or not self.blocks[other].shape.carries:
+        if name == other:
             return False
         upper, lower = self.where[name], self.where[other]
         if upper.below is not None:

@@ -36,6 +36,7 @@ import numpy as np
 from demoplan.perception.camera import Camera, Frame
 from demoplan.perception.faults import frame_fault, strangers
 from demoplan.perception.observe import (
+    FREE_ABOVE,
     Observation,
     Percept,
     solid_width,
@@ -355,7 +356,7 @@ def _measure(
     if block.shape is Shape.ROOF:
         top = float(ranked[-1 - len(ranked) // 50])  # its ridge, not the middle of its slopes
     ceiling = _ceiling(space, column, table + top, least)
-    free = ceiling is not None and ceiling <= table + top + least / 2
+    free = ceiling is not None and ceiling <= table + top + FREE_ABOVE * least
     if blob.blurred or blob.grainy or space.noise > _EXACT_DEPTH:
         # Points moved by noise or a median filter, or an outline frayed by colour noise: a
         # face's outline and a ridge's slopes are not read from them.

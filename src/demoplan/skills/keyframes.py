@@ -41,6 +41,9 @@ class MoveSkill:
     carry_speed: float  # m/s
     descent_speed: float  # m/s
     source: str = ""
+    #: The height (m) of the block demonstrated: the release offset holds the cup on its top,
+    #: so a block of another height is let go that much higher or lower.
+    carried_height: float = 0.045
 
 
 def learn_move_skill(recording: Recording, table: float, source: str = "") -> MoveSkill:
@@ -77,6 +80,7 @@ def learn_move_skill(recording: Recording, table: float, source: str = "") -> Mo
         carry_speed=_speed(cup, t, carry, default=0.25),
         descent_speed=_speed(cup, t, descent, default=0.06),
         source=source,
+        carried_height=block.height,
     )
 
 

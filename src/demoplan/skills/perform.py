@@ -70,6 +70,9 @@ def perform_move(
         release = np.array([zone.x, zone.y, table]) + skill.release_offset
     else:
         release = np.array([below.x, below.y, table + below.top]) + skill.release_offset
+    # The cup lets go on the block's top: a block shorter than the one shown is set down lower
+    # (not dropped), a taller one higher (not pressed into what is below).
+    release[2] += block.height - skill.carried_height
     # Above a stack the demonstrated descent, added to the stack's height, would carry the
     # block out of the arm's reach near its body: clearing the stack's top is enough there.
     above = skill.lower_height if below is None else min(skill.lower_height, STACK_CLEARANCE)

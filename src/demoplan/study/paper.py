@@ -265,7 +265,9 @@ class PaperStudy:
         # The red and blue cubes as large as the file has them, or as its first block.
         sizes = {b.name: b.size for b in self.scene.blocks}
         usual = self.scene.blocks[0].size if self.scene.blocks else Block("red").size
-        kept = [b for b in self.scene.blocks if b.name not in (RED, BLUE)]
+        # The protocol's blocks are the red and the blue cube: whatever else of those colours
+        # the file has (a red disc) makes way for them.
+        kept = [b for b in self.scene.blocks if b.colour not in ("red", "blue")]
         placed = [
             Block(colour_of(name), zone=zone, size=sizes.get(name, usual))
             for name, zone in blocks.items()

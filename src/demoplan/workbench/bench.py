@@ -136,6 +136,9 @@ class Workbench:
         self.actions: dict[str, SavedAction] = {}
         self.problems: tuple[str, ...] = ()
         self.session = _Session()
+        #: Every block of the scenes set out so far, by name: a block taken out of the cell and
+        #: put back keeps its shape and size.
+        self._blocks: dict[str, Block] = {b.name: b for b in world.scene.blocks}
         if library is not None:
             contents = library.load()
             self.actions = dict(contents.actions)
@@ -164,6 +167,7 @@ class Workbench:
     def load_scene(self, scene: Scene) -> Percept:
         """Set the cell up as the scene says, and look at it."""
         self.world.arrange(scene)
+        self._blocks.update({b.name: b for b in scene.blocks})
         self.session.plan = self.session.run = None
         blocks = ", ".join(b.name.replace("_", " ") for b in scene.blocks) or "no blocks"
         zones = ", ".join(z.name for z in scene.zones)
@@ -207,7 +211,7 @@ class Workbench:
         the scene's other blocks leave the cell."""
         base = self.world.scene
         zones = {z.name for z in base.zones}
-        known = {b.name: b for b in base.blocks}
+        known = {**self._blocks, **{b.name: b for b in base.blocks}}
         blocks = []
         for name, target in placements.items():
             block = known.get(name) or Block(colour_of(name))
