@@ -10,10 +10,10 @@ Camera perception, step by step:
 4. per colour, clean the mask (morphological opening), take its largest connected part and the
    other parts that fit the same block;
 5. per block, from its points (their depth smoothed over the block's own pixels when the frame
-   is noisy): its top (the median of its uppermost points) and bottom (a low percentile); the
-   rectangle its centre must be in for its points to fit a cube of its size whose faces seen
-   are turned to the camera, less the centres the free space in front of them rules out; and
-   the free space over its top;
+   is noisy): its top (the median of its uppermost points; a roof's, its ridge) and bottom (a
+   low percentile); the rectangle its centre must be in for its points to fit a square
+   footprint of its width whose faces seen are turned to the camera, less the centres the free
+   space in front of them rules out; and the free space over its top;
 6. per block, from the band of points under its highest: its shape and its footprint's width,
    when they show (a ridge is a roof; a top face seen whole is a disc or a square, a square a
    cube or a slab by its height); a block whose shape or width is not the scene's is not used;
@@ -640,7 +640,9 @@ def _form(
         return None, None
     centre, (a, b), angle = cv2.minAreaRect(band)
     narrow, long = sorted((float(a), float(b)))
-    if narrow < _RIDGE_RATIO * long and long >= _LEAST_WIDTH and free_above:
+    _, footprint, _ = cv2.minAreaRect(xy.astype(np.float32))
+    ridge = long >= max(_LEAST_WIDTH, _WHOLE * max(footprint))  # as long as the block
+    if narrow < _RIDGE_RATIO * long and ridge and free_above:
         # A ridge, or what is left of a top face some of whose pixels were not read: a roof's
         # slopes fall away from the ridge at its pitch, a cube's sides drop straight down at
         # its edge.
@@ -653,9 +655,7 @@ def _form(
         pitch = float(np.median((top - heights[middle]) / distance[middle]))
         if not _PITCH[0] <= pitch <= _PITCH[1]:
             return None, None
-        _, (wa, wb), _ = cv2.minAreaRect(xy.astype(np.float32))
-        return Shape.ROOF, max(float(wa), float(wb))
-    _, footprint, _ = cv2.minAreaRect(xy.astype(np.float32))
+        return Shape.ROOF, float(max(footprint))
     if (
         len(band) < _LEAST_TOP_POINTS
         or long < _LEAST_WIDTH

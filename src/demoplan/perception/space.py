@@ -7,7 +7,8 @@ elsewhere. A point hidden behind something, outside the image, or on a ray witho
 trustworthy depth is not free: nothing is known about it.
 
 `FrameSpace` answers "is this point free?" from one frame; `no_block_rests` turns the answers
-into "no block of this size can rest at this level with its centre in this rectangle".
+into "no block of this width and height can rest at this height with its centre in this
+rectangle".
 """
 
 from __future__ import annotations

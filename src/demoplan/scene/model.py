@@ -121,7 +121,8 @@ class Block:
         return self.size * self.shape.height_ratio
 
     def smaller_than(self, other: Block) -> bool:
-        """Whether its footprint is narrower than the other's (by `SIZE_STEP` at least)."""
+        """Whether its footprint is narrower than the other's. Widths in a scene are equal or
+        `SIZE_STEP` apart, so half of it tells them apart."""
         return self.size < other.size - SIZE_STEP / 2
 
 
