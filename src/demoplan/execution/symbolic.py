@@ -10,7 +10,6 @@ this model, which its output says.
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from demoplan.errors import ModelError
@@ -97,11 +96,7 @@ class SymbolicWorld:
             # scene has no place for a block beside another on a zone, so here it is back where
             # it was picked up from; either way, it is not on the roof.
             return Performed()
-        moved = (
-            replace(block, zone=target, on=None, offset=(0.0, 0.0))
-            if top is None
-            else replace(block, zone=None, on=top, offset=(0.0, 0.0))
-        )
+        moved = block.set_on(target if top is None else top, zones)
         self.scene = scene.with_blocks(*others, moved)
         return Performed()
 

@@ -9,6 +9,7 @@ sides, ridge up) or a disc (a short cylinder); `size` is the width of their foot
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
@@ -119,6 +120,16 @@ class Block:
     @property
     def height(self) -> float:
         return self.size * self.shape.height_ratio
+
+    def set_on(self, support: str, zones: Collection[str]) -> Block:
+        """The same block set down centred on `support`: a zone (one of `zones`) or a block."""
+        on_zone = support in zones
+        return replace(
+            self,
+            zone=support if on_zone else None,
+            on=None if on_zone else support,
+            offset=(0.0, 0.0),
+        )
 
     def smaller_than(self, other: Block) -> bool:
         """Whether its footprint is narrower than the other's. Widths in a scene are equal or

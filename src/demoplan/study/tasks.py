@@ -83,16 +83,7 @@ def arranged(scene: Scene, arrangement: Mapping[str, str]) -> Scene:
             raise ModelError(f"the arrangement {dict(arrangement)} stacks blocks in a loop")
         for name in sorted(ready):
             under = pending.pop(name)
-            block = known.get(name) or Block(colour_of(name))
-            on_zone = under in zones
-            placed.append(
-                replace(
-                    block,
-                    zone=under if on_zone else None,
-                    on=None if on_zone else under,
-                    offset=(0.0, 0.0),
-                )
-            )
+            placed.append((known.get(name) or Block(colour_of(name))).set_on(under, zones))
     return replace(scene, blocks=tuple(placed))
 
 

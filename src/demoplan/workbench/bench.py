@@ -212,18 +212,10 @@ class Workbench:
         base = self.world.scene
         zones = {z.name for z in base.zones}
         known = {**self._blocks, **{b.name: b for b in base.blocks}}
-        blocks = []
-        for name, target in placements.items():
-            block = known.get(name) or Block(colour_of(name))
-            on_zone = target in zones
-            blocks.append(
-                replace(
-                    block,
-                    zone=target if on_zone else None,
-                    on=None if on_zone else target,
-                    offset=(0.0, 0.0),
-                )
-            )
+        blocks = [
+            (known.get(name) or Block(colour_of(name))).set_on(target, zones)
+            for name, target in placements.items()
+        ]
         return self.load_scene(replace(base, blocks=tuple(blocks)))
 
     def describe_state(self, state: frozenset[Atom]) -> str:
