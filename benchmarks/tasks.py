@@ -14,6 +14,9 @@ from randomised layouts.
   allows (a disc only on a larger one; nothing on the roof), the goal the task's own.
   Each layout is perceived with the camera, planned with every taught action, and executed with
   monitoring (replanning on change).
+* A layout succeeds when the goal holds in the simulator and no step executed put a block where
+  the task's rule forbids (a step `stack OBJ FROM TO`, in the roles the scripted person taught,
+  puts OBJ on TO).
 * Judged by this script: each block's support (a zone or a block) from the simulator's poses,
   the goal checked on those; the optimal plan length by a breadth-first search over supports
   (any clear block onto an empty zone or a clear block, within the task's rule), not by the
@@ -64,7 +67,7 @@ GOALS: dict[str, Supports] = {
         "green_block": "yellow_block",
     },
     "sort": {"red_block": "A", "blue_block": "B", "green_block": "D", "yellow_block": "M"},
-    "hanoi": {"blue_disc": "D", "green_disc": "blue_disc", "red_disc": "green_disc"},
+    "hanoi": {"blue_disc": "M", "green_disc": "blue_disc", "red_disc": "green_disc"},
     "house": {"yellow_slab": "A", "red_block": "yellow_slab", "blue_roof": "red_block"},
 }
 #: What may stand on what, as this script knows the tasks: a disc only on a larger disc (the
@@ -157,6 +160,12 @@ def episode(
         assert shortest.plan is not None
         execution = bench.execute()
         truth = supports_of(world.cell, scene)
+        if task.name in RULES:
+            blocks = {b.name: b for b in scene.blocks}
+            for record in execution.steps:
+                _, (obj, _, onto) = record.step
+                if onto in blocks and not RULES[task.name](blocks[obj], blocks[onto]):
+                    return f"rule broken: {obj} put on {onto}", (0, 0)
         if all(truth.get(b) == under for b, under in goal.items()):
             return "success", (len(result.plan.steps), len(shortest.plan.steps))
         if execution.failure is not None:
@@ -369,7 +378,12 @@ def markdown(args: argparse.Namespace, figures: dict[str, TaskFigures]) -> str:
         "starts from a zone and `unstack` ends on one, so no action moves a block from one "
         "block to another. The house's suggestion is the one its first run needs: the first "
         "plan puts a block on the roof, it slides off, and the person accepts 'the block ?to "
-        "is not a roof'. The verdict is this script's own (supports from the simulator's "
+        "is not a roof'. The Tower of Hanoi's is the one its first plan needs: the lessons show "
+        "discs of several sizes, so the learner takes the size not to matter, the first plan "
+        "puts the green disc on the red one, the person refuses that step (it breaks a rule "
+        "the physics does not enforce), and accepts 'the disc ?obj is smaller than the disc "
+        "?to'. A layout counts as a success only if no step executed broke the task's rule. "
+        "The verdict is this script's own (supports from the simulator's "
         "poses, heights from the shapes' proportions as this script knows them), not the "
         "perceiver's.",
         END,

@@ -17,7 +17,13 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import Browser, Page, expect, sync_playwright
 
+from demoplan.execution.symbolic import SymbolicWorld
+from demoplan.library import ActionLibrary
+from demoplan.planning import Planner
 from demoplan.scene import load_scene
+from demoplan.study.tasks import TASKS, TaskRecord, TaskStudy
+from demoplan.workbench import Workbench
+from demoplan.world import cell_vocabulary
 from studio_browser import (
     CHROMIUM,
     FLAGS,
@@ -32,6 +38,7 @@ from studio_browser import (
     world_to_screen,
 )
 from test_shapes import MIXED
+from test_tasks import scene_file
 
 pytestmark = pytest.mark.slow
 TABLE = 0.75
@@ -371,3 +378,46 @@ def test_blocks_of_every_shape_are_drawn_as_they_are(
     for name, (x, y) in zones.items():
         _, _, _, seen_x, seen_y = drawn[name]
         assert abs(seen_x - x) < 0.006 and abs(seen_y - y) < 0.006, name
+
+
+def test_a_step_refused_in_the_plan_teaches_the_rule_it_broke(
+    browser: Browser, planner: Planner, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    """The Tower of Hanoi: the plan puts the green disc on the red one; the person presses
+    "not allowed" on that step, is offered the size rule, accepts it, and the new plan keeps
+    every disc on a larger one."""
+    folder = tmp_path_factory.mktemp("hanoi")
+    task = TASKS["hanoi"]
+    store = ActionLibrary(folder / "library", cell_vocabulary())
+    TaskStudy(Workbench(SymbolicWorld(task.scene), planner, store), task).teach(TaskRecord(task))
+    server = Studio(folder / "library", scene=scene_file(task.scene, folder / "hanoi.toml"))
+    try:
+        page = open_page(browser, server)
+        page.get_by_role("tab", name="Ask").click()
+        page.get_by_label("…or say it").fill(task.goal)
+        page.get_by_role("button", name="Plan", exact=True).click()
+        steps = page.locator("#plan li")
+        expect(steps).to_have_count(7, timeout=LONG)
+        wrong = steps.filter(has_text="the green disc is on the red disc")
+        expect(wrong).to_have_count(1)
+        wrong.get_by_role("button", name="not allowed").click()
+        box = page.locator("#plan")
+        expect(box).to_contain_text(
+            "(stack green_disc M red_disc) is not allowed, you said", timeout=LONG
+        )
+        fix = page.get_by_role(
+            "button", name="add the condition 'the disc ?obj is smaller than the disc ?to'"
+        )
+        expect(fix).to_be_visible()
+        expect(steps).to_have_count(0)  # the refused plan is gone
+        shot(page, "hanoi-refused")
+        fix.click()
+        expect(box).to_contain_text("Plan: 7 step(s)", timeout=LONG)
+        expect(steps).to_have_count(7)
+        expect(box).not_to_contain_text("the green disc is on the red disc")
+        expect(box).not_to_contain_text("is not allowed, you said")
+        shot(page, "hanoi-replanned")
+    finally:
+        server.close()
+    (refused,) = ActionLibrary(folder / "library", cell_vocabulary()).get("stack").action.refusals
+    assert refused.role_map["to"] == "red_disc"

@@ -28,7 +28,7 @@ GOALS = {
     },
     "sort": {"red_block": "A", "blue_block": "B", "green_block": "D", "yellow_block": "M"},
     "swap": {"red_block": "A", "blue_block": "D"},
-    "hanoi": {"blue_disc": "D", "green_disc": "blue_disc", "red_disc": "green_disc"},
+    "hanoi": {"blue_disc": "M", "green_disc": "blue_disc", "red_disc": "green_disc"},
     "house": {"yellow_slab": "A", "red_block": "yellow_slab", "blue_roof": "red_block"},
 }
 #: The fewest moves from each task's start (counted by hand from its scene), and the actions
@@ -47,8 +47,19 @@ USED = {
     "house": EVERY_ACTION,
 }
 #: The suggestions the person accepts: the house's lessons never put anything on the roof, the
-#: first plan does, and the block slides off.
-FIXES = {"house": ["add the condition 'the block ?to is not a roof'"]}
+#: first plan does, and the block slides off. The Tower of Hanoi's lessons showed discs of
+#: several sizes, so the learner takes the size not to matter; the first plan puts the green
+#: disc on the red one, and the person refuses that step.
+FIXES = {
+    "house": ["add the condition 'the block ?to is not a roof'"],
+    "hanoi": ["add the condition 'the disc ?obj is smaller than the disc ?to'"],
+}
+REFUSED = {
+    "hanoi": [
+        "stack the green disc, zone M, the red disc → zone M is empty; the green disc is on "
+        "the red disc"
+    ]
+}
 #: Where the first good plan found (the workbench's default: LAMA with this Fast Downward) is
 #: longer than the fewest.
 FIRST_PLAN = {"house": 9}
@@ -76,6 +87,7 @@ def test_each_task_is_taught_and_reached_symbolically(name: str, planner: Planne
     assert len(actions) >= 1 and set(bench.actions) == actions
     assert record.demonstrations <= 2 * len(actions)
     assert record.accepted == FIXES.get(name, [])
+    assert record.refused == REFUSED.get(name, [])
     assert len(record.plan) == FIRST_PLAN.get(name, OPTIMAL[name])
     final = supports(bench.perceive().state)
     assert all(final[b] == under for b, under in GOALS[name].items()), final
@@ -111,7 +123,8 @@ def scene_file(scene: Scene, path: Path) -> Path:
         lines += ["[[zones]]", f'name = "{z.name}"', f"x = {z.x}", f"y = {z.y}"]
     for b in scene.blocks:
         where = f'zone = "{b.zone}"' if b.zone else f'on = "{b.on}"'
-        lines += ["[[blocks]]", f'colour = "{b.colour}"', where]
+        lines += ["[[blocks]]", f'colour = "{b.colour}"', where, f'shape = "{b.shape.value}"',
+                  f"size = {b.size}"]  # fmt: skip
     camera = scene.camera(scene.perception_camera)
     lines += ["[[cameras]]", f'name = "{camera.name}"', f"pos = {list(camera.pos)}",
               f"target = {list(camera.target)}", f"fovy = {camera.fovy}",
@@ -138,6 +151,43 @@ def test_do_optimal_plans_the_fewest_steps_from_what_the_camera_sees(
         assert "the green block is on the red block; the red block is on the blue block" in out
         steps[bool(extra)] = int(out.split("Plan: ")[1].split(" step")[0])
     assert steps == {False: 7, True: 5}
+
+
+@pytest.mark.slow
+def test_do_refuse_keeps_the_refusal_and_prints_the_condition_that_forbids_the_step(
+    planner: Planner, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The Tower of Hanoi on the command line: the person reads the plan, refuses the step that
+    puts the green disc on the red one, and applies the condition printed."""
+    task = TASKS["hanoi"]
+    library = tmp_path / "library"
+    store = ActionLibrary(library, cell_vocabulary())
+    TaskStudy(Workbench(SymbolicWorld(task.scene), planner, store), task).teach(TaskRecord(task))
+    scene = scene_file(task.scene, tmp_path / "hanoi.toml")
+    args = ["do", task.goal, "--scene", str(scene), "--library", str(library)]
+    assert main([*args, "--refuse", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "Step 3 refused as not allowed: stack the green disc, zone M, the red disc" in out
+    assert "Nothing was executed." in out
+    edit = (
+        "demoplan actions edit stack --add 'the disc ?obj is smaller than the disc ?to' "
+        f"--library {library}"
+    )
+    assert f"  {edit}" in out.splitlines()
+    (refused,) = ActionLibrary(library, cell_vocabulary()).get("stack").action.refusals
+    assert refused.role_map["obj"] == "green_disc" and refused.role_map["to"] == "red_disc"
+
+    assert main(["actions", "edit", "stack", "--add", "the disc ?obj is smaller than the disc ?to",
+                 "--library", str(library)]) == 0  # fmt: skip
+    capsys.readouterr()
+    assert main([*args, "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "Plan: 7 step(s)" in out and "the green disc is on the red disc" not in out
+
+    assert main([*args, "--refuse", "8"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "there is no step 8 to refuse: the plan has steps 1 to 7" in err
+    assert len(err.splitlines()) == 1
 
 
 def test_an_arrangement_that_stacks_in_a_loop_or_on_nothing_is_refused() -> None:
@@ -180,6 +230,7 @@ def test_each_task_in_the_cell(name: str, planner: Planner) -> None:
         record = TaskStudy(bench, task).run()
         assert record.outcome is TaskOutcome.REACHED, record.detail
         assert record.accepted == FIXES.get(name, [])
+        assert record.refused == REFUSED.get(name, [])
         # The simulator's own poses: each goal block on its zone, or centred over the block
         # it goes on and higher.
         truth = {name: pose[0] for name, pose in world.cell.block_poses().items()}

@@ -139,6 +139,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     do.add_argument("--dry-run", action="store_true", help="plan and show the plan only")
     do.add_argument(
+        "--refuse", type=int, metavar="STEP",
+        help="plan, and say step STEP of the plan is not allowed: nothing is executed; the "
+        "refusal is kept with its action, and the conditions that would forbid the step are "
+        "printed as `actions edit` commands",
+    )  # fmt: skip
+    do.add_argument(
         "--optimal", action="store_true",
         help="plans of the fewest steps (an optimal search: slower on big cells); default: the "
         "first good plan found",

@@ -190,6 +190,7 @@ def _task_study(args: argparse.Namespace) -> int:
             f"Summary ({time.perf_counter() - started:.1f} s): "
             f"{record.outcome.value if record.outcome else 'not finished'}; "
             f"{record.demonstrations} demonstrations, {len(record.accepted)} suggestions accepted"
+            + (f", {len(record.refused)} plan steps refused" if record.refused else "")
         )
         say(f"Report: {report / 'report.md'} and {report / 'log.json'}")
         return ExitCode.OK if record.outcome is TaskOutcome.REACHED else ExitCode.NO_RESULT

@@ -285,6 +285,12 @@ def cmd_do(args: argparse.Namespace) -> int:
                 bench.why_no_plan()
                 _print_fixes(bench, args)
                 return ExitCode.NO_RESULT
+            if args.refuse is not None:
+                bench.refuse(args.refuse)
+                bench.save()  # the refusal is kept with its action
+                say("Nothing was executed.")
+                _print_fixes(bench, args)
+                return ExitCode.OK
             if args.dry_run:
                 say("Dry run: nothing was executed.")
                 return ExitCode.OK

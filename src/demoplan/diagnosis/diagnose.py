@@ -58,13 +58,24 @@ class Diagnosis:
     expected_not_observed: tuple[str, ...]
     unexpected: tuple[str, ...]
     suggestions: tuple[Suggestion, ...]
+    #: The person refused the step ("not allowed"): nothing was observed, the model allowed
+    #: something the person does not.
+    refused: bool = False
 
     @property
     def mismatch(self) -> bool:
         return bool(self.expected_not_observed or self.unexpected)
 
     def lines(self) -> list[str]:
-        if self.failed:
+        if self.refused:
+            out = [f"{self.step} is not allowed, you said; the model allows it."]
+            if not self.suggestions:
+                out.append(
+                    "  Every condition that held when the action was shown holds here too: "
+                    "demonstrate the action where it is allowed in a way this step is not, or "
+                    "add the condition yourself."
+                )
+        elif self.failed:
             out = [f"{self.step} failed:"]
             out += [f"  expected {s}, but it is not so" for s in self.expected_not_observed]
             out += [f"  unexpected: {s}" for s in self.unexpected]
@@ -126,10 +137,44 @@ def diagnose(
     )
 
 
+def diagnose_refusal(
+    op: Operator,
+    args: Sequence[str],
+    pre: State,
+    demos: Sequence[Demonstration],
+    vocabulary: Vocabulary,
+    objects: Mapping[str, str],
+    negative: bool = True,
+) -> Diagnosis:
+    """A step the person refused ("not allowed") in the state `pre` it would start from: the
+    conditions that held every time the action was shown or done, but not here, each a
+    suggestion. Nothing was observed, so every object of the step is equally to blame."""
+    binding = {p.variable: a for p, a in zip(op.params, args, strict=True)}
+    terms = {c: objects[c] for c in op.constants() if c in objects}
+    terms.update(op.param_types())
+    successes = [d for d in demos if d.succeeded]
+    table = evidence(
+        candidate_atoms(vocabulary, terms), successes, [d.binding(op) for d in successes]
+    )
+    blame = dict.fromkeys(args, 1.0)
+    suggestions = _missing_preconditions(
+        op, table, binding, pre, terms, vocabulary, blame, negative
+    )
+    suggestions.sort(key=lambda s: (-s.score, s.kind.value, s.sentence))
+    return Diagnosis(
+        step=f"({' '.join((op.name, *args))})",
+        failed=False,
+        expected_not_observed=(),
+        unexpected=(),
+        suggestions=tuple(suggestions),
+        refused=True,
+    )
+
+
 #: Attributes that change what the physics does with an object (what can stand on it): of
 #: two conditions that explain a failure equally, one on these comes first. A colour never
 #: made a block slide off.
-PHYSICAL_FAMILIES = frozenset({"shape"})
+PHYSICAL_FAMILIES = frozenset({"shape", "size"})
 
 
 def _blame(pre: State, predicted: State, observed: State) -> dict[str, float]:

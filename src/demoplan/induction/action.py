@@ -8,7 +8,9 @@ Undo and redo move changes between two stacks; nothing is changed in place.
 
 The robot's own steps that did what the model predicted are kept as `executions`: evidence, like
 the demonstrations, for proposals and diagnoses ("the block was blue when it worked"), but never
-learned from — only the person's demonstrations teach.
+learned from — only the person's demonstrations teach. Steps the person refused ("not allowed")
+are kept as `refusals`: failed transitions, which the model is checked against (a note says when
+it still allows one) but which change it only through a condition the person accepts.
 """
 
 from __future__ import annotations
@@ -82,6 +84,7 @@ class TaughtAction:
     #: Undone changes, the most recently undone last.
     undone: tuple[Change, ...] = ()
     executions: tuple[Demonstration, ...] = ()
+    refusals: tuple[Demonstration, ...] = ()
 
     def __post_init__(self) -> None:
         check_name(self.name, "action")
@@ -151,7 +154,15 @@ class TaughtAction:
         op = op.renamed(self.current_name)
         objects = {o: t for d in self.demonstrations for o, t in d.objects.items()}
         constants = {c: objects.get(c, learned.constants.get(c, "")) for c in op.constants()}
-        return ActionModel(op, constants, learned.notes, tuple(skipped))
+        notes = list(learned.notes)
+        for refused in self.refusals:
+            args = [refused.role_map[p.name] for p in op.params]
+            if op.ground(args).applicable(refused.pre):
+                notes.append(
+                    f"({op.name} {' '.join(args)}) was refused by the person, but the action "
+                    "still allows it"
+                )
+        return ActionModel(op, constants, tuple(notes), tuple(skipped))
 
     def operator(self, vocabulary: Vocabulary) -> Operator:
         return self.model(vocabulary).operator
@@ -220,6 +231,9 @@ class TaughtAction:
     def with_execution(self, step: Demonstration) -> TaughtAction:
         return replace(self, executions=(*self.executions, step))
 
+    def with_refusal(self, step: Demonstration) -> TaughtAction:
+        return replace(self, refusals=(*self.refusals, step))
+
     def execution(
         self,
         args: Sequence[str],
@@ -229,6 +243,27 @@ class TaughtAction:
         objects: Mapping[str, str],
     ) -> Demonstration:
         """A step the robot performed, as evidence in the roles of the demonstrations."""
+        return self._transition(args, vocabulary, pre, post, objects, "performed by the robot")
+
+    def refusal(
+        self, args: Sequence[str], vocabulary: Vocabulary, pre: State, objects: Mapping[str, str]
+    ) -> Demonstration:
+        """A step the person refused, from the state it would have started in: a failed
+        transition (nothing happened)."""
+        return self._transition(
+            args, vocabulary, pre, pre, objects, "refused by the person", succeeded=False
+        )
+
+    def _transition(
+        self,
+        args: Sequence[str],
+        vocabulary: Vocabulary,
+        pre: State,
+        post: State,
+        objects: Mapping[str, str],
+        how: str,
+        succeeded: bool = True,
+    ) -> Demonstration:
         op = self.operator(vocabulary)
         bound = {p.name: a for p, a in zip(op.params, args, strict=True)}
         fixed = self.fixed_objects()
@@ -239,8 +274,9 @@ class TaughtAction:
             objects,
             pre,
             post,
+            succeeded=succeeded,
             manipulated=self.demonstrations[0].manipulated,
-            source=f"({op.name} {' '.join(args)}) performed by the robot",
+            source=f"({op.name} {' '.join(args)}) {how}",
         )
 
     def role_form(self, lit: Literal) -> Literal:

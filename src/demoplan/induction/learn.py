@@ -219,35 +219,62 @@ def _generalise_attributes(
     An object has one value per attribute, so a red and a blue demonstration leave "not green,
     not yellow …" as conditions held in every demonstration: one demonstration per colour
     would be needed. Two values shown say the attribute does not matter to the action; every
-    other condition stays as safe as before."""
-    families: dict[str, list[str]] = {}
+    other condition stays as safe as before.
+
+    A size is never seen alone, only compared (`smaller`). A parameter was shown in two sizes
+    when it was two objects one of which a demonstration saw smaller than the other; then its
+    comparisons with every other term are dropped too: "the disc is smaller than the disc
+    below" held in every lesson, but so would any rule the lessons happened to follow. It is a
+    guess, which a refused or failed step corrects (the diagnosis proposes the comparison
+    back)."""
+    values: dict[str, list[str]] = {}
+    comparisons: dict[str, list[str]] = {}
     for predicate in vocabulary.predicates.values():
         if predicate.family:
-            families.setdefault(predicate.family, []).append(predicate.name)
+            kind = values if predicate.arity == 1 else comparisons
+            kind.setdefault(predicate.family, []).append(predicate.name)
     notes = []
     for param in params:
-        for family, values in families.items():
+        var = param.variable
+        shown_objects = sorted({binding[var] for binding in bindings})
+        for family in sorted(values.keys() | comparisons.keys()):
             shown = sorted(
                 {
                     value
                     for demo, binding in zip(demos, bindings, strict=True)
-                    for value in values
-                    if Atom(value, (binding[param.variable],)) in demo.pre
+                    for value in values.get(family, ())
+                    if Atom(value, (binding[var],)) in demo.pre
                 }
             )
-            if len(shown) < 2:
+            compared = comparisons.get(family, ())
+            differ = _told_apart(shown_objects, compared, demos)
+            if len(shown) < 2 and differ is None:
                 continue
+            names = set(values.get(family, ())) | set(compared)
             dropped = {
-                lit
-                for lit in preconditions
-                if lit.atom.predicate in values and lit.atom.args == (param.variable,)
+                lit for lit in preconditions if lit.atom.predicate in names and var in lit.atom.args
             }
             preconditions -= dropped
-            notes.append(
-                f"the {family} of {param.variable} does not matter: the demonstrations showed "
-                f"{' and '.join(shown)}"
-            )
+            what = " and ".join(shown) if len(shown) >= 2 else differ
+            notes.append(f"the {family} of {var} does not matter: the demonstrations showed {what}")
     return notes
+
+
+def _told_apart(
+    objects: Sequence[str], comparisons: Collection[str], demos: Sequence[Demonstration]
+) -> str | None:
+    """How the demonstrations tell two of the objects apart by a comparison (one smaller than
+    the other), or None."""
+    for demo in demos:
+        for atom in sorted(demo.pre):
+            if (
+                atom.predicate in comparisons
+                and atom.args[0] != atom.args[1]
+                and set(atom.args) <= set(objects)
+            ):
+                a, b = atom.args
+                return f"{a} and {b}, told apart by {atom}"
+    return None
 
 
 def _deletes(

@@ -84,6 +84,7 @@ class ActionJson(_Strict):
     generalised: list[Name] = []
     demonstrations: Annotated[list[DemonstrationJson], Field(min_length=1)]
     executions: list[DemonstrationJson] = []
+    refusals: list[DemonstrationJson] = []
     changes: list[ChangeJson] = []
     undone: list[ChangeJson] = []
     skill: SkillJson | None = None

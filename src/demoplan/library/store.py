@@ -200,6 +200,7 @@ class ActionLibrary:
 
         demos = each("demonstrations", demonstration)
         executions = each("executions", demonstration)
+        refusals = each("refusals", demonstration)
         changes = each("changes", change_from_json)
         undone = each("undone", change_from_json)
         try:
@@ -211,6 +212,7 @@ class ActionLibrary:
                 changes,
                 undone,
                 executions,
+                refusals,
             )
             action.model(self.vocabulary)  # an action that cannot be learned is no action
         except DemoplanError as exc:
@@ -354,6 +356,7 @@ class ActionLibrary:
             "generalised": sorted(action.generalised),
             "demonstrations": demos,
             "executions": [d.to_json() for d in action.executions],
+            "refusals": [d.to_json() for d in action.refusals],
             "changes": [change_to_json(c) for c in action.changes],
             "undone": [change_to_json(c) for c in action.undone],
             "skill": asdict(saved.skill) if saved.skill else None,

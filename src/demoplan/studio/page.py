@@ -718,6 +718,8 @@ class StudioPage:
             explanation = bench.session.explanation
             if explanation is not None:
                 out["why"] = explanation.lines()
+            if bench.last_refusal is not None:
+                out["why"] = bench.last_refusal.lines()
             out["fixes"] = bench.fixes
             return out
 
@@ -730,14 +732,28 @@ class StudioPage:
                 if shown["solved"]:
                     ui.label(f"Plan: {len(shown['steps'])} step(s), validated against the model")
                     with ui.element("ol").classes("step-list list-decimal pl-6"):
-                        for step in shown["steps"]:
-                            with ui.element("li"):
+                        for index, step in enumerate(shown["steps"], 1):
+                            with ui.element("li"), ui.row().classes("items-center gap-1 no-wrap"):
                                 ui.label(step)
+                                # The person knows a rule the model does not: this step breaks it.
+                                ui.button(
+                                    "not allowed", on_click=lambda i=index: self._refuse(i)
+                                ).props(
+                                    f"dense flat no-caps size=sm color=red id=refuse-{index}"
+                                ).classes("shrink-0")
                 else:
                     ui.label(f"No plan ({shown['outcome']}).").classes("text-red-700")
             for line in shown.get("why", []):
                 ui.label(line).classes("text-sm")
             self._fix_buttons(shown["fixes"])
+
+    def _refuse(self, index: int) -> None:
+        async def refuse() -> None:
+            await self.session.call(lambda bench: bench.refuse(index), "noting the refusal")
+            await self._show_actions()
+            await self._show_plan()
+
+        self._spawn(refuse())
 
     def _fix_buttons(self, fixes: Sequence[Fix]) -> None:
         for fix in fixes:

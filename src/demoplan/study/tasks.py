@@ -3,23 +3,26 @@ asks for a goal the planner reaches by composing all of them.
 
 A task is a scene, the demonstrations the person gives (each a teleoperated move in the cell,
 from an arrangement of the blocks), and a goal in sentences. The person teaches with the
-`conservative` policy, every role generalised; when a plan is refused or a run fails, they
-accept the first suggestion (at most `MAX_FIXES` times). What the robot does comes from the
-world: in the cell, the camera and the physics.
+`conservative` policy, every role generalised; when a run fails, or a plan breaks a rule of
+the task they know (the Tower of Hanoi's: never a disc on a smaller one) and they refuse that
+step, they accept the first suggestion (at most `MAX_FIXES` times). What the robot does comes
+from the world: in the cell, the camera and the physics.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
 from demoplan.errors import LearningError, ModelError
 from demoplan.execution.result import Outcome
 from demoplan.induction import Policy
+from demoplan.planning.base import Step
 from demoplan.scene import Block, Scene, Zone, load_scene
 from demoplan.scene.model import Shape, colour_of
 from demoplan.workbench import EventKind, Workbench
+from demoplan.world.task import Task
 
 #: Suggestions the scripted person accepts before giving up on a task.
 MAX_FIXES = 2
@@ -46,6 +49,9 @@ class CellTask:
     scene: Scene
     lessons: tuple[Lesson, ...]
     goal: str
+    #: What the person allows to stand on what, when they know a rule the physics does not
+    #: enforce (block, the block under it): a plan step breaking it is refused.
+    allows: Callable[[Block, Block], bool] | None = None
 
 
 class TaskOutcome(Enum):
@@ -61,6 +67,8 @@ class TaskRecord:
     demonstrations: int = 0
     #: The suggestions accepted, as the person read them.
     accepted: list[str] = field(default_factory=list)
+    #: Plan steps the person refused, as they read them.
+    refused: list[str] = field(default_factory=list)
     plan: list[str] = field(default_factory=list)
     detail: str = ""
 
@@ -130,6 +138,13 @@ class TaskStudy:
                 continue
             assert result.plan is not None and bench.last_task is not None
             record.plan = [bench.step_sentence(bench.last_task, s) for s in result.plan.steps]
+            broken = self._breaking_rule(bench.last_task, result.plan.steps)
+            if broken is not None:
+                bench.refuse(broken)
+                record.refused.append(record.plan[broken - 1])
+                if not self._accept_one(record):
+                    break
+                continue
             execution = bench.execute()
             if execution.outcome is Outcome.SUCCESS:
                 record.outcome = TaskOutcome.REACHED
@@ -145,6 +160,20 @@ class TaskStudy:
         self.bench.emit(EventKind.SECTION, f"Task: {self.task.title}", number=1)
         self.teach(record)
         return self.ask(record)
+
+    def _breaking_rule(self, task: Task, steps: Sequence[Step]) -> int | None:
+        """The first step (from 1) that puts a block where the person's rule forbids."""
+        if self.task.allows is None:
+            return None
+        blocks = {b.name: b for b in self.task.scene.blocks}
+        for index, step in enumerate(steps, 1):
+            for atom in task.ground_action(*step).add:
+                if atom.predicate != "on":
+                    continue
+                block, under = blocks.get(atom.args[0]), blocks.get(atom.args[1])
+                if block is not None and under is not None and not self.task.allows(block, under):
+                    return index
+        return None
 
     def _accept_one(self, record: TaskRecord) -> bool:
         fixes = self.bench.fixes
@@ -172,7 +201,11 @@ SLAB, CUBE, ROOF = "yellow_slab", "red_block", "blue_roof"
 
 
 def _hanoi() -> CellTask:
-    """Three discs on zone A, largest at the bottom, to move to zone D; zone M is free."""
+    """Three discs on zone A, largest at the bottom, to move to zone M; zone D is free.
+
+    The lessons put a disc of another size each time, so the learner takes the size not to
+    matter, and nothing in them says a disc may not go on a smaller one: the person refuses
+    the first plan's step that does it, and accepts the condition proposed."""
     paper = load_scene()
     discs = {
         BIG: Block("blue", "A", size=0.07, shape=Shape.DISC),
@@ -191,11 +224,12 @@ def _hanoi() -> CellTask:
     )
     return CellTask(
         "hanoi",
-        "the Tower of Hanoi: three discs from zone A to zone D, never a disc on a smaller one",
+        "the Tower of Hanoi: three discs from zone A to zone M, never a disc on a smaller one",
         arranged(cell, {BIG: "A", MIDDLE: BIG, SMALL: MIDDLE}),
         lessons,
-        "the blue disc is on zone D and the green disc is on the blue disc and the red disc is "
+        "the blue disc is on zone M and the green disc is on the blue disc and the red disc is "
         "on the green disc",
+        allows=lambda block, under: block.smaller_than(under),
     )
 
 

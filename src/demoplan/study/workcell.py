@@ -139,6 +139,7 @@ def write_task_report(
         "outcome": record.outcome.value if record.outcome else "",
         "demonstrations": record.demonstrations,
         "accepted_suggestions": record.accepted,
+        "refused_steps": record.refused,
         "plan": record.plan,
         "timings": timings,
         "events": [e.to_json() for e in events if e.kind is not EventKind.FRAME],
@@ -164,7 +165,7 @@ def write_task_report(
         f"**Outcome:** {outcome}"
         + (f" ({record.detail})" if record.detail else "")
         + f"; {record.demonstrations} demonstrations, {len(record.accepted)} suggestions "
-        "accepted.",
+        f"accepted, {len(record.refused)} plan steps refused.",
         "",
     ]
     (folder / "report.md").write_text("\n".join(lines) + "\n")
@@ -313,6 +314,13 @@ def _report_lines(event: Event, frames: dict[int, str], shown_scene: bool) -> li
         if "lines" not in data:
             return [f"**No plan** ({text.removeprefix('no plan (').rstrip(')')}).", ""]
         return ["**Why no plan:**", "", *[f"    {x}" for x in data["lines"]], ""]
+    if kind is EventKind.STEP_REFUSED:
+        return [
+            f"**The person refuses step {data['index']}, {data['said']}:** it is not allowed.",
+            "",
+            *[f"    {x}" for x in data["diagnosis"]],
+            "",
+        ]
     if kind is EventKind.RUN_FINISHED:
         out = [f"**{text[0].upper()}{text[1:]}.**", ""]
         if data.get("diagnosis"):

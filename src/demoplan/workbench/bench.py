@@ -18,7 +18,7 @@ from typing import Any
 from demoplan.demonstration.recording import Recording
 from demoplan.demonstration.segment import segment
 from demoplan.diagnosis import Diagnosis, Explanation, explain
-from demoplan.diagnosis.diagnose import Suggestion
+from demoplan.diagnosis.diagnose import Suggestion, diagnose_refusal
 from demoplan.errors import DemoplanError, ModelError, UnknownNameError
 from demoplan.execution.executor import BetweenSteps, Executor, Run
 from demoplan.execution.result import Execution, Outcome, StepRecord
@@ -106,6 +106,8 @@ class _Session:
     run: Run | None = None
     execution: Execution | None = None
     explanation: Explanation | None = None
+    #: The last step the person refused, with the conditions that would forbid it.
+    refusal: Diagnosis | None = None
     fixes: list[Fix] = field(default_factory=list)
     #: Actions changed since they were saved, and, for a renamed one, the name it was saved as.
     dirty: set[str] = field(default_factory=set)
@@ -550,7 +552,7 @@ class Workbench:
         result = plan(task, self.planner, optimal=self.optimal)
         self.session.task, self.session.plan = task, result
         self.session.run = self.session.execution = None
-        self.session.explanation = None
+        self.session.explanation = self.session.refusal = None
         if result.solved:
             assert result.plan is not None
             steps = [self.step_sentence(task, s) for s in result.plan.steps]
@@ -726,6 +728,59 @@ class Workbench:
     def _evidence(self) -> dict[str, tuple[Any, ...]]:
         return {name: saved.action.evidence for name, saved in self.actions.items()}
 
+    def refuse(self, index: int) -> Diagnosis:
+        """The person says step `index` (from 1) of the plan is not allowed.
+
+        A run under way stops first (the arm is at rest between steps); its steps count on from
+        those done. The step is kept with its action as a refused transition from the state the
+        model predicts it would start in, and the conditions that held every time the action
+        was shown or done, but not there, are offered as fixes. The plan is dropped: accept a
+        fix, or plan again."""
+        run = self.running
+        if run is not None:
+            steps, task, state, first = run.remaining, run.task, run.expected, run.index + 1
+            self.stop()
+        else:
+            result, task = self.session.plan, self.session.task
+            if result is None or result.plan is None or task is None:
+                raise DemoplanError("there is no plan to refuse a step of: plan first")
+            steps, state, first = list(result.plan.steps), task.problem.init, 1
+        last = first + len(steps) - 1
+        if not first <= index <= last:
+            span = f"steps {first} to {last}" if steps else "no steps"
+            raise DemoplanError(f"there is no step {index} to refuse: the plan has {span} left")
+        before = state
+        for step in steps[: index - first]:
+            before = task.ground_action(*step).apply(before)
+        name, args = steps[index - first]
+        saved = self.action(name)
+        objects = scene_objects(self.scene)
+        refused = saved.action.refusal(args, self.vocabulary, before, objects)
+        action = saved.action.with_refusal(refused)
+        self.actions[saved.name] = saved.with_action(action)
+        self.session.dirty.add(saved.name)
+        model = action.model(self.vocabulary)
+        diagnosis = diagnose_refusal(
+            model.operator, args, before, action.evidence, self.vocabulary,
+            {**objects, **model.constants},
+        )  # fmt: skip
+        self.session.plan = None
+        self.session.refusal = diagnosis
+        self.session.fixes = [
+            fix for s in diagnosis.suggestions if (fix := self._suggested(saved.name, s))
+        ]
+        said = self.step_sentence(task, (name, args))
+        self.emit(
+            EventKind.STEP_REFUSED,
+            f"step {index} refused as not allowed: {said}",
+            step=f"({' '.join((name, *args))})",
+            said=said,
+            index=index,
+            diagnosis=diagnosis.lines(),
+            fixes=[f.text for f in self.session.fixes],
+        )
+        return diagnosis
+
     # -- fixes ------------------------------------------------------------------------------
 
     def accept(self, *fixes: Fix) -> PlanResult:
@@ -789,6 +844,10 @@ class Workbench:
     def last_diagnosis(self) -> Diagnosis | None:
         execution = self.session.execution
         return execution.diagnosis if execution is not None else None
+
+    @property
+    def last_refusal(self) -> Diagnosis | None:
+        return self.session.refusal
 
     @property
     def goal(self) -> tuple[Literal, ...]:

@@ -27,6 +27,8 @@ class EventKind(Enum):
     RUN_STARTED = "run started"
     STEP_STARTED = "step started"
     STEP_DONE = "step done"
+    #: The person said a step of the plan is not allowed.
+    STEP_REFUSED = "step refused"
     NARRATION = "narration"
     RUN_FINISHED = "run finished"
     PERSON_MOVED_BLOCK = "person moved a block"

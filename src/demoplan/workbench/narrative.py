@@ -48,6 +48,9 @@ class Narrator:
                 return [f"  {text[0].upper()}{text[1:]}."]
             out = [f"  Why: {line}" for line in data["lines"]]
             return out + [f"  Suggested: {fix}" for fix in data.get("fixes", [])]
+        if kind is EventKind.STEP_REFUSED:
+            out = [f"  {text[0].upper()}{text[1:]}."]
+            return out + [f"  {line}" for line in data.get("diagnosis", [])]
         if kind is EventKind.RUN_FINISHED:
             out = [f"  {line}" for line in data.get("diagnosis", [])]
             return out + [f"  {text[0].upper()}{text[1:]}."]

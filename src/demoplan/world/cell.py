@@ -55,7 +55,10 @@ def cell_vocabulary(colours: tuple[str, ...] = COLOURS) -> Vocabulary:
             *(colour_predicate(c) for c in colours),
             *(shape_predicate(s) for s in SHAPES),
             Predicate(
-                "smaller", (Param("x", "block"), Param("y", "block")), "{x} is smaller than {y}"
+                "smaller",
+                (Param("x", "block"), Param("y", "block")),
+                "{x} is smaller than {y}",
+                family="size",
             ),
         ],
     )

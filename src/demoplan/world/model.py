@@ -143,16 +143,17 @@ class Predicate:
     name: str
     params: tuple[Param, ...]
     template: str = ""
-    #: The attribute (colour, shape, size) a one-place predicate is one value of: an object has
-    #: one value of each attribute, so the predicates of a family exclude each other.
+    #: The attribute (colour, shape, size) a one-place predicate is one value of — an object
+    #: has one value of each attribute, so the predicates of a family exclude each other — or
+    #: that a two-place predicate compares between two objects (`smaller`: size).
     family: str = ""
 
     def __post_init__(self) -> None:
         check_name(self.name, "predicate")
-        if self.family and len(self.params) != 1:
+        if self.family and len(self.params) not in (1, 2):
             raise ModelError(
-                f"predicate '{self.name}' is a value of '{self.family}', so it takes one "
-                f"parameter, not {len(self.params)}"
+                f"predicate '{self.name}' is a value of '{self.family}' (one parameter) or "
+                f"compares it between two objects (two), not {len(self.params)}"
             )
         names = [p.name for p in self.params]
         if len(set(names)) != len(names):

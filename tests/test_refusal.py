@@ -1,0 +1,120 @@
+"""A step the person refuses ("not allowed"): the rule it breaks is proposed back, and sizes
+generalise like the other attributes. The Tower of Hanoi is the case: its lessons show discs
+of several sizes, and nothing in them forbids a disc on a smaller one."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from demoplan.errors import DemoplanError
+from demoplan.execution.symbolic import SymbolicWorld
+from demoplan.library import ActionLibrary
+from demoplan.planning import Planner
+from demoplan.study.tasks import TASKS, TaskRecord, TaskStudy
+from demoplan.workbench import EventKind, Workbench
+from demoplan.world import Atom, cell_vocabulary
+
+HANOI = TASKS["hanoi"]
+SMALLER = "the disc ?obj is smaller than the disc ?to"
+#: The first plan's third step, as the model without the size rule plans it.
+GREEN_ON_RED = ("stack", ("green_disc", "M", "red_disc"))
+
+
+def taught(planner: Planner, library: Path | None = None) -> Workbench:
+    store = ActionLibrary(library, cell_vocabulary()) if library is not None else None
+    bench = Workbench(SymbolicWorld(HANOI.scene), planner, store)
+    TaskStudy(bench, HANOI).teach(TaskRecord(HANOI))
+    bench.load_scene(HANOI.scene)
+    bench.set_goal(HANOI.goal)
+    return bench
+
+
+def preconditions(bench: Workbench, name: str) -> set[str]:
+    return {str(lit) for lit in bench.action(name).action.operator(bench.vocabulary).preconditions}
+
+
+def test_two_sizes_shown_make_the_size_not_matter(planner: Planner) -> None:
+    bench = taught(planner)
+    # Discs of two sizes were moved and stacked on: no comparison of sizes is kept.
+    for name in ("stack", "unstack"):
+        assert not {p for p in preconditions(bench, name) if "smaller" in p}, name
+    notes = bench.view("stack").notes
+    assert any(n.startswith("the size of ?obj does not matter") for n in notes), notes
+    assert any(n.startswith("the size of ?to does not matter") for n in notes), notes
+
+
+def test_one_size_shown_keeps_the_comparisons(planner: Planner) -> None:
+    """The tower's blocks are all one size: "not smaller" held in every lesson and stays."""
+    task = TASKS["tower"]
+    bench = Workbench(SymbolicWorld(task.scene), planner)
+    TaskStudy(bench, task).teach(TaskRecord(task))
+    kept = preconditions(bench, "stack")
+    assert "(not (smaller ?obj ?to))" in kept and "(not (smaller ?to ?obj))" in kept
+    assert not any("size" in n for n in bench.view("stack").notes)
+
+
+def test_a_refused_step_proposes_the_rule_it_broke(planner: Planner, tmp_path: Path) -> None:
+    bench = taught(planner, tmp_path / "library")
+    result = bench.plan()
+    assert result.plan is not None and result.plan.steps[2] == GREEN_ON_RED
+    diagnosis = bench.refuse(3)
+    assert diagnosis.refused and diagnosis.step == "(stack green_disc M red_disc)"
+    assert diagnosis.lines()[0] == (
+        "(stack green_disc M red_disc) is not allowed, you said; the model allows it."
+    )
+    assert diagnosis.suggestions[0].sentence == SMALLER
+    assert bench.fixes[0].text == f"add the condition '{SMALLER}'"
+    assert bench.last_plan is None  # the refused plan is not run
+    (event,) = [e for e in bench.events if e.kind is EventKind.STEP_REFUSED]
+    assert event.data["index"] == 3 and event.data["fixes"][0] == bench.fixes[0].text
+    # Kept with the action, from the state the step would have started in; the model is
+    # told it still allows it.
+    (kept,) = bench.action("stack").action.refusals
+    assert not kept.succeeded and kept.role_map == {"obj": "green_disc", "from": "M",
+                                                    "to": "red_disc"}  # fmt: skip
+    assert Atom("at", ("green_disc", "M")) in kept.pre
+    assert Atom("at", ("red_disc", "D")) in kept.pre
+    assert any("refused by the person, but the action still allows it" in n
+               for n in bench.view("stack").notes)  # fmt: skip
+    bench.save()
+    reloaded = ActionLibrary(tmp_path / "library", cell_vocabulary()).get("stack")
+    assert reloaded.action.refusals == (kept,)
+
+    replanned = bench.accept(bench.fixes[0])
+    assert replanned.plan is not None and len(replanned.plan.steps) == 7
+    assert GREEN_ON_RED not in replanned.plan.steps
+    assert "(smaller ?obj ?to)" in preconditions(bench, "stack")
+    assert not any("still allows" in n for n in bench.view("stack").notes)
+
+
+def test_a_step_refused_during_a_run_stops_it_first(planner: Planner) -> None:
+    bench = taught(planner)
+    bench.plan()
+    bench.step()
+    bench.step()
+    assert bench.running is not None and bench.running.index == 2
+    diagnosis = bench.refuse(3)
+    assert bench.running is None
+    finished = [e for e in bench.events if e.kind is EventKind.RUN_FINISHED]
+    assert finished[-1].data["outcome"] == "stopped"
+    assert diagnosis.suggestions[0].sentence == SMALLER
+    # From where the run had got to: the red disc on zone D, the green disc on zone M.
+    (kept,) = bench.action("stack").action.refusals
+    assert {Atom("at", ("red_disc", "D")), Atom("at", ("green_disc", "M"))} <= kept.pre
+
+
+@pytest.mark.parametrize(
+    ("index", "said"), [(0, "no step 0"), (8, "no step 8"), (-1, "no step -1")]
+)
+def test_a_step_that_is_not_in_the_plan_cannot_be_refused(
+    planner: Planner, index: int, said: str
+) -> None:
+    bench = taught(planner)
+    with pytest.raises(DemoplanError, match="plan first"):
+        bench.refuse(1)
+    bench.plan()
+    with pytest.raises(DemoplanError, match=f"{said} to refuse: the plan has steps 1 to 7"):
+        bench.refuse(index)
+    assert not bench.action("stack").action.refusals
