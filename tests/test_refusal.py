@@ -12,6 +12,8 @@ from demoplan.errors import DemoplanError
 from demoplan.execution.symbolic import SymbolicWorld
 from demoplan.library import ActionLibrary
 from demoplan.planning import Planner
+from demoplan.scene import Block
+from demoplan.scene.state import size_words
 from demoplan.study.tasks import TASKS, TaskRecord, TaskStudy
 from demoplan.workbench import EventKind, Workbench
 from demoplan.world import Atom, cell_vocabulary
@@ -118,3 +120,33 @@ def test_a_step_that_is_not_in_the_plan_cannot_be_refused(
     with pytest.raises(DemoplanError, match=f"{said} to refuse: the plan has steps 1 to 7"):
         bench.refuse(index)
     assert not bench.action("stack").action.refusals
+
+
+def test_blocks_of_one_shape_and_several_widths_read_with_a_size_word(planner: Planner) -> None:
+    assert size_words(HANOI.scene.blocks) == {
+        "red_disc": "small", "green_disc": "middle-sized", "blue_disc": "big"
+    }  # fmt: skip
+    # The house has one block of each shape: nothing to be small or big beside.
+    assert size_words(TASKS["house"].scene.blocks) == {}
+    two = [
+        Block("red", "A", size=0.04),
+        Block("blue", "D", size=0.06),
+        Block("green", "M", size=0.04),
+    ]
+    assert size_words(two) == {"red_block": "small", "blue_block": "big", "green_block": "small"}
+    bench = taught(planner)
+    seen = bench.perceive()
+    assert bench.describe_state(seen.state) == (
+        "the big blue disc is on zone A; the middle-sized green disc is on the big blue disc; "
+        "the small red disc is on the middle-sized green disc"
+    )
+    # Goals read with the words or without them; they are said with them.
+    bench.set_goal("the big blue disc is on zone M and the green disc is on the blue disc")
+    assert bench.goal_text() == (
+        "the big blue disc is on zone M and the middle-sized green disc is on the big blue disc"
+    )
+    assert [str(g) for g in bench.goal] == ["(at blue_disc M)", "(on green_disc blue_disc)"]
+    assert bench.view("stack").roles[0].reads == "any disc"
+    # A block keeps its word when the others leave the cell (the workbench knows them).
+    bench.arrange({"red_disc": "D"})
+    assert bench.describe_state(bench.perceive().state) == "the small red disc is on zone D"

@@ -331,7 +331,8 @@ def test_blocks_of_every_shape_are_drawn_as_they_are(
         page = open_page(browser, server)
         seen = page.locator("#seen")
         expect(seen).to_contain_text("the green roof is on the blue block", timeout=30_000)
-        expect(seen).to_contain_text("the orange disc is on the yellow disc")
+        # Two discs of different widths: each says its size.
+        expect(seen).to_contain_text("the small orange disc is on the big yellow disc")
         expect(seen).to_contain_text("the blue block is on the red slab")
         screen_position(page, "block:green_roof")  # the view has placed the blocks
         scene_id = page.eval_on_selector(".cell-view", "e => e.id.slice(1)")
@@ -398,7 +399,7 @@ def test_a_step_refused_in_the_plan_teaches_the_rule_it_broke(
         page.get_by_role("button", name="Plan", exact=True).click()
         steps = page.locator("#plan li")
         expect(steps).to_have_count(7, timeout=LONG)
-        wrong = steps.filter(has_text="the green disc is on the red disc")
+        wrong = steps.filter(has_text="the middle-sized green disc is on the small red disc")
         expect(wrong).to_have_count(1)
         wrong.get_by_role("button", name="not allowed").click()
         box = page.locator("#plan")
@@ -414,7 +415,7 @@ def test_a_step_refused_in_the_plan_teaches_the_rule_it_broke(
         fix.click()
         expect(box).to_contain_text("Plan: 7 step(s)", timeout=LONG)
         expect(steps).to_have_count(7)
-        expect(box).not_to_contain_text("the green disc is on the red disc")
+        expect(box).not_to_contain_text("green disc is on the small red disc")
         expect(box).not_to_contain_text("is not allowed, you said")
         shot(page, "hanoi-replanned")
     finally:

@@ -56,8 +56,8 @@ FIXES = {
 }
 REFUSED = {
     "hanoi": [
-        "stack the green disc, zone M, the red disc → zone M is empty; the green disc is on "
-        "the red disc"
+        "stack the middle-sized green disc, zone M, the small red disc → zone M is empty; the "
+        "middle-sized green disc is on the small red disc"
     ]
 }
 #: Where the first good plan found (the workbench's default: LAMA with this Fast Downward) is
@@ -167,7 +167,10 @@ def test_do_refuse_keeps_the_refusal_and_prints_the_condition_that_forbids_the_s
     args = ["do", task.goal, "--scene", str(scene), "--library", str(library)]
     assert main([*args, "--refuse", "3"]) == 0
     out = capsys.readouterr().out
-    assert "Step 3 refused as not allowed: stack the green disc, zone M, the red disc" in out
+    assert (
+        "Step 3 refused as not allowed: stack the middle-sized green disc, zone M, the small red "
+        "disc" in out
+    )
     assert "Nothing was executed." in out
     edit = (
         "demoplan actions edit stack --add 'the disc ?obj is smaller than the disc ?to' "
@@ -182,7 +185,7 @@ def test_do_refuse_keeps_the_refusal_and_prints_the_condition_that_forbids_the_s
     capsys.readouterr()
     assert main([*args, "--dry-run"]) == 0
     out = capsys.readouterr().out
-    assert "Plan: 7 step(s)" in out and "the green disc is on the red disc" not in out
+    assert "Plan: 7 step(s)" in out and "green disc is on the small red disc" not in out
 
     assert main([*args, "--refuse", "8"]) == 2
     err = capsys.readouterr().err.strip()

@@ -37,6 +37,7 @@ def cmd_cell(args: argparse.Namespace) -> int:
     from demoplan.perception import scene_objects
     from demoplan.robots.render import write_png
     from demoplan.robots.sim import open_cell
+    from demoplan.scene.state import size_words
     from demoplan.world.cell import cell_vocabulary
     from demoplan.world.language import sentence
 
@@ -47,16 +48,17 @@ def cmd_cell(args: argparse.Namespace) -> int:
         if args.render:
             write_png(Path(args.render), label_zones(cell.frame(camera), scene))
             say(f"rendered camera '{camera}' to {args.render}")
-    objects = scene_objects(scene)
+    objects, words = scene_objects(scene), size_words(scene.blocks)
     vocabulary = cell_vocabulary()
     facts = [a for a in sorted(percept.state) if a.predicate in ("at", "on", "empty", "held")]
-    say(f"the camera sees: {'; '.join(sentence(a, objects, vocabulary) for a in facts)}")
+    say(f"the camera sees: {'; '.join(sentence(a, objects, vocabulary, words) for a in facts)}")
     if percept.unseen:
         say(f"the camera cannot see: {', '.join(sorted(percept.unseen))}")
     undecided = [a for a in sorted(percept.unknown) if a.predicate in ("at", "on", "empty")]
     if undecided:
         say(
-            f"the camera cannot tell: {'; '.join(sentence(a, objects, vocabulary) for a in undecided)}"
+            "the camera cannot tell: "
+            + "; ".join(sentence(a, objects, vocabulary, words) for a in undecided)
         )
     return ExitCode.OK
 

@@ -17,6 +17,7 @@ import numpy as np
 from demoplan.demonstration.recording import Recording
 from demoplan.errors import DemoplanError
 from demoplan.induction.demonstration import Demonstration
+from demoplan.scene.state import type_in
 from demoplan.world.model import State
 
 
@@ -91,8 +92,9 @@ def find_segments(recording: Recording, table: float | None = None) -> Segments:
 def segment(recording: Recording, source: str = "") -> Demonstration:
     """The symbolic demonstration of a recorded move."""
     parts = find_segments(recording)
+    # Typed by the shapes the state before records, as the scene's objects are.
     objects = {
-        **{o.name: "block" for o in recording.before_blocks},
+        **{o.name: type_in(recording.before, o.name) for o in recording.before_blocks},
         **{z.name: "zone" for z in recording.zones},
     }
     return Demonstration(

@@ -41,11 +41,11 @@ from demoplan.pddl.writer import domain_to_pddl, operator_to_pddl
 from demoplan.planning import Plan, Planner, PlanResult, plan
 from demoplan.planning.base import Step
 from demoplan.scene.model import Block, Scene, colour_of
-from demoplan.scene.state import scene_objects
+from demoplan.scene.state import scene_objects, size_words
 from demoplan.skills.keyframes import learn_move_skill
 from demoplan.workbench.events import Event, EventKind, EventLog
 from demoplan.world.cell import cell_vocabulary
-from demoplan.world.language import literal_sentence, operator_sentences, phrase, sentence
+from demoplan.world.language import Words, literal_sentence, operator_sentences, phrase, sentence
 from demoplan.world.model import Atom, Literal, Vocabulary, pos
 from demoplan.world.percept import Percept
 from demoplan.world.reading import SentenceReader
@@ -192,7 +192,7 @@ class Workbench:
             EventKind.PERCEIVED,
             text,
             state=[str(a) for a in sorted(percept.state)],
-            sentences=[sentence(a, objects, self.vocabulary) for a in sorted(percept.state)],
+            sentences=[self._sentence(a, objects) for a in sorted(percept.state)],
             unknown=[str(a) for a in sorted(percept.unknown)],
         )
         return percept
@@ -223,7 +223,7 @@ class Workbench:
     def describe_state(self, state: frozenset[Atom]) -> str:
         objects = scene_objects(self.scene)
         placed = [a for a in sorted(state) if a.predicate in ("at", "on", "held")]
-        return "; ".join(sentence(a, objects, self.vocabulary) for a in placed) or "nothing"
+        return "; ".join(self._sentence(a, objects) for a in placed) or "nothing"
 
     # -- teaching ---------------------------------------------------------------------------
 
@@ -352,7 +352,9 @@ class Workbench:
             obj = demo.role_map[role]
             type_ = demo.objects[obj]
             lifted = role in action.lifted
-            reads = f"any {type_}" if lifted else phrase(obj, demo.objects, self.vocabulary)
+            reads = (
+                f"any {type_}" if lifted else phrase(obj, demo.objects, self.vocabulary, self.words)
+            )
             shown = dict.fromkeys(d.role_map[role] for d in action.demonstrations)
             roles.append(RoleView(role, ", ".join(shown), type_, lifted, reads))
         return ActionView(
@@ -498,7 +500,8 @@ class Workbench:
         or an arrangement of the scene (block → the zone or block it should stand on)."""
         if isinstance(goal, str):
             objects = scene_objects(self.scene)
-            literals = SentenceReader(self.vocabulary, objects).literals(goal)
+            reader = SentenceReader(self.vocabulary, objects, words=self.words)
+            literals = reader.literals(goal)
         elif isinstance(goal, Mapping):
             zones = {z.name for z in self.scene.zones}
             literals = tuple(
@@ -519,7 +522,7 @@ class Workbench:
     def goal_text(self) -> str:
         objects = scene_objects(self.scene)
         return " and ".join(
-            literal_sentence(g, objects, self.vocabulary) for g in self.session.goal
+            literal_sentence(g, objects, self.vocabulary, self.words) for g in self.session.goal
         )
 
     def domain(self) -> Domain:
@@ -592,10 +595,10 @@ class Workbench:
 
     def step_sentence(self, task: Task, step: Step) -> str:
         """A plan step as a person reads it: the action, its objects, what it achieves."""
-        objects, vocab = task.objects, self.vocabulary
+        objects, vocab, words = task.objects, self.vocabulary, self.words
         ground = task.ground_action(*step)
-        said = ", ".join(phrase(a, objects, vocab) for a in step[1])
-        result = "; ".join(sentence(a, objects, vocab) for a in sorted(ground.add))
+        said = ", ".join(phrase(a, objects, vocab, words) for a in step[1])
+        result = "; ".join(sentence(a, objects, vocab, words) for a in sorted(ground.add))
         return f"{step[0]} {said}".rstrip() + (f" → {result}" if result else "")
 
     # -- running ----------------------------------------------------------------------------
@@ -662,7 +665,7 @@ class Workbench:
         return run.result
 
     def _report_step(self, run: Run, record: StepRecord, total: int) -> None:
-        objects, vocab = run.task.objects, self.vocabulary
+        objects = run.task.objects
         ok = record.failure is None and run.task.ground_action(*record.step).effects_hold(
             record.observed
         )
@@ -673,8 +676,8 @@ class Workbench:
             said=self.step_sentence(run.task, record.step),
             index=run.index,
             total=total,
-            expected=[sentence(a, objects, vocab) for a in sorted(record.predicted)],
-            observed=[sentence(a, objects, vocab) for a in sorted(record.observed)],
+            expected=[self._sentence(a, objects) for a in sorted(record.predicted)],
+            observed=[self._sentence(a, objects) for a in sorted(record.observed)],
             seen=self.describe_state(record.observed),
             ok=ok,
         )
@@ -718,7 +721,7 @@ class Workbench:
             plans=[Plan(tuple(p)).ipc().splitlines() for p in result.plans],
             final=[str(a) for a in sorted(result.final_state)],
             final_sentences=[
-                sentence(a, run.task.objects, self.vocabulary) for a in sorted(result.final_state)
+                self._sentence(a, run.task.objects) for a in sorted(result.final_state)
             ],
             diagnosis=lines,
             messages=list(result.messages),
@@ -853,5 +856,14 @@ class Workbench:
     def goal(self) -> tuple[Literal, ...]:
         return self.session.goal
 
+    @property
+    def words(self) -> Words:
+        """Size words for the blocks of the session's scenes ("the small red disc"): by every
+        block set out so far, so a block keeps its word when the others leave the cell."""
+        return size_words(self._blocks.values())
+
     def _phrase(self, term: str) -> str:
-        return phrase(term, scene_objects(self.scene), self.vocabulary)
+        return phrase(term, scene_objects(self.scene), self.vocabulary, self.words)
+
+    def _sentence(self, atom: Atom, objects: Mapping[str, str]) -> str:
+        return sentence(atom, objects, self.vocabulary, self.words)

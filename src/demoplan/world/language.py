@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 from demoplan.world.model import EQUALITY, ROOT_TYPE, Atom, Literal, Vocabulary, is_variable
@@ -12,8 +13,17 @@ if TYPE_CHECKING:
     from demoplan.world.task import Operator
 
 
-def phrase(term: str, types: Mapping[str, str], vocabulary: Vocabulary) -> str:
-    """ "the red block" for an object, "the block" / "zone ?to" for a variable.
+#: Words that describe objects beyond their names (object → "small"): the sentences say "the
+#: small red disc" where the name is `red_disc`. Names stay as they are: libraries refer to them.
+Words = Mapping[str, str]
+NO_WORDS: Words = MappingProxyType({})
+
+
+def phrase(
+    term: str, types: Mapping[str, str], vocabulary: Vocabulary, words: Words = NO_WORDS
+) -> str:
+    """ "the red block" (or, with `words`, "the small red block") for an object, "the block" /
+    "zone ?to" for a variable.
 
     A variable reads as its type's lifted phrase; when several variables share that type the
     phrase keeps the variable's name so the sentences stay unambiguous.
@@ -27,25 +37,33 @@ def phrase(term: str, types: Mapping[str, str], vocabulary: Vocabulary) -> str:
             template = f"{template} {{name}}"
         return template.format(name=term)
     template = typedef.phrase if typedef else "{name}"
-    return template.format(name=term.replace("_", " "))
+    said = template.format(name=term.replace("_", " "))
+    word = words.get(term)
+    if word:
+        said = f"the {word} {said[4:]}" if said.startswith("the ") else f"{word} {said}"
+    return said
 
 
-def sentence(atom: Atom, types: Mapping[str, str], vocabulary: Vocabulary) -> str:
+def sentence(
+    atom: Atom, types: Mapping[str, str], vocabulary: Vocabulary, words: Words = NO_WORDS
+) -> str:
     if atom.predicate == EQUALITY:
-        left, right = (phrase(a, types, vocabulary) for a in atom.args)
+        left, right = (phrase(a, types, vocabulary, words) for a in atom.args)
         return f"{left} is the same as {right}"
     predicate = vocabulary.predicates.get(atom.predicate)
     if predicate is None:
         return str(atom)
-    words = {
-        p.name: phrase(arg, types, vocabulary)
+    slots = {
+        p.name: phrase(arg, types, vocabulary, words)
         for p, arg in zip(predicate.params, atom.args, strict=True)
     }
-    return _capitalise_nothing(predicate.template.format(**words))
+    return _capitalise_nothing(predicate.template.format(**slots))
 
 
-def literal_sentence(lit: Literal, types: Mapping[str, str], vocabulary: Vocabulary) -> str:
-    text = sentence(lit.atom, types, vocabulary)
+def literal_sentence(
+    lit: Literal, types: Mapping[str, str], vocabulary: Vocabulary, words: Words = NO_WORDS
+) -> str:
+    text = sentence(lit.atom, types, vocabulary, words)
     return text if lit.positive else negate(text)
 
 

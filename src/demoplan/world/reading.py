@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from demoplan.errors import DemoplanError
-from demoplan.world.language import literal_sentence
+from demoplan.world.language import NO_WORDS, Words, literal_sentence
 from demoplan.world.model import Atom, Literal, Vocabulary, candidate_atoms
 
 #: What may join two sentences: "and", a comma or a semicolon (also ", and").
@@ -47,12 +47,14 @@ def normalise(text: str) -> str:
 
 @dataclass
 class SentenceReader:
-    """Reads facts over `terms` (objects and/or `?variables` → type) of a vocabulary."""
+    """Reads facts over `terms` (objects and/or `?variables` → type) of a vocabulary; objects
+    that `words` describe ("the small red disc") read with those words or without them."""
 
     vocabulary: Vocabulary
     terms: Mapping[str, str]
     negative: bool = True
     equality: bool = False
+    words: Words = field(default_factory=lambda: NO_WORDS)
     _index: dict[str, list[Literal]] = field(init=False, repr=False)
     _spelling: dict[str, str] = field(init=False, repr=False)
 
@@ -62,10 +64,12 @@ class SentenceReader:
         for atom in candidate_atoms(self.vocabulary, self.terms, equality=self.equality):
             for positive in (True, False) if self.negative else (True,):
                 lit = Literal(atom, positive)
-                text = literal_sentence(lit, self.terms, self.vocabulary)
-                key = normalise(text)
-                self._index.setdefault(key, []).append(lit)
-                self._spelling.setdefault(key, text)
+                plain = literal_sentence(lit, self.terms, self.vocabulary)
+                described = literal_sentence(lit, self.terms, self.vocabulary, self.words)
+                for text in dict.fromkeys((described, plain)):
+                    key = normalise(text)
+                    self._index.setdefault(key, []).append(lit)
+                    self._spelling.setdefault(key, text)
 
     @property
     def sentences(self) -> list[str]:
