@@ -31,6 +31,18 @@ def test_a_step_that_worked_only_reports_unlearned_side_effects(vocab: Vocabular
     )
 
 
+def test_a_failed_step_says_its_blocks_with_their_size_words(vocab: Vocabulary) -> None:
+    demo = move_demo()
+    op = learn_operator([demo], vocab, policy=Policy.CHANGED).operator
+    before = scene({BLUE: "D"}, ("A", "D"))
+    ground = op.ground([BLUE, "D", "A"])
+    objects = {BLUE: "block", "A": "zone", "D": "zone"}
+    args = (op, (BLUE, "D", "A"), before, ground.apply(before), before, [demo], vocab, objects)
+    d = diagnose(*args, words={BLUE: "big"})
+    assert d.failed and d.expected_not_observed == ("the big blue block is on zone A",)
+    assert diagnose(*args).expected_not_observed == ("the blue block is on zone A",)
+
+
 def test_over_specific_colour_precondition_is_proposed_for_removal(vocab: Vocabulary) -> None:
     demo = move_demo()
     op = learn_operator([demo], vocab).operator

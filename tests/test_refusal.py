@@ -97,6 +97,9 @@ def test_a_step_refused_during_a_run_stops_it_first(planner: Planner) -> None:
     bench.step()
     bench.step()
     assert bench.running is not None and bench.running.index == 2
+    with pytest.raises(DemoplanError, match="no step 2 to refuse: the steps left are 3 to 7"):
+        bench.refuse(2)
+    assert bench.running is not None  # a step that cannot be refused stops nothing
     diagnosis = bench.refuse(3)
     assert bench.running is None
     finished = [e for e in bench.events if e.kind is EventKind.RUN_FINISHED]
@@ -117,7 +120,7 @@ def test_a_step_that_is_not_in_the_plan_cannot_be_refused(
     with pytest.raises(DemoplanError, match="plan first"):
         bench.refuse(1)
     bench.plan()
-    with pytest.raises(DemoplanError, match=f"{said} to refuse: the plan has steps 1 to 7"):
+    with pytest.raises(DemoplanError, match=f"{said} to refuse: the plan's steps are 1 to 7"):
         bench.refuse(index)
     assert not bench.action("stack").action.refusals
 

@@ -189,7 +189,7 @@ def test_do_refuse_keeps_the_refusal_and_prints_the_condition_that_forbids_the_s
 
     assert main([*args, "--refuse", "8"]) == 2
     err = capsys.readouterr().err.strip()
-    assert "there is no step 8 to refuse: the plan has steps 1 to 7" in err
+    assert "there is no step 8 to refuse: the plan's steps are 1 to 7" in err
     assert len(err.splitlines()) == 1
 
 

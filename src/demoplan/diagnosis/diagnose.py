@@ -23,7 +23,7 @@ from demoplan.induction.edits import (
     RemovePrecondition,
 )
 from demoplan.induction.evidence import AtomEvidence, candidate_atoms, evidence
-from demoplan.world.language import literal_sentence, negate, sentence
+from demoplan.world.language import NO_WORDS, Words, literal_sentence, negate, sentence
 from demoplan.world.model import EQUALITY, Atom, Literal, State, Vocabulary, is_variable
 from demoplan.world.task import Operator
 
@@ -99,10 +99,12 @@ def diagnose(
     vocabulary: Vocabulary,
     objects: Mapping[str, str],
     negative: bool = True,
+    words: Words = NO_WORDS,
 ) -> Diagnosis:
     """Compare a step's predicted and observed outcome against the action's demonstrations.
 
-    `objects` maps every object of the scene (and the operator's constants) to its type."""
+    `objects` maps every object of the scene (and the operator's constants) to its type;
+    `words` describe some of them in the sentences ("small")."""
     binding = {p.variable: a for p, a in zip(op.params, args, strict=True)}
     terms = {c: objects[c] for c in op.constants() if c in objects}
     terms.update(op.param_types())
@@ -131,8 +133,8 @@ def diagnose(
     return Diagnosis(
         step=step,
         failed=failed,
-        expected_not_observed=tuple(sentence(a, objects, vocabulary) for a in missed),
-        unexpected=tuple(sentence(a, objects, vocabulary) for a in surprising),
+        expected_not_observed=tuple(sentence(a, objects, vocabulary, words) for a in missed),
+        unexpected=tuple(sentence(a, objects, vocabulary, words) for a in surprising),
         suggestions=tuple(suggestions),
     )
 

@@ -39,7 +39,7 @@ from demoplan.execution.world import World
 from demoplan.induction import Demonstration
 from demoplan.planning import Plan, Planner, plan, validate
 from demoplan.planning.base import Step
-from demoplan.world.language import no_longer, sentence
+from demoplan.world.language import NO_WORDS, Words, no_longer, sentence
 from demoplan.world.model import Atom, State
 from demoplan.world.task import Task
 
@@ -59,6 +59,7 @@ class Executor:
         say: Callable[[str], None] = print,
         max_replans: int = 10,
         optimal: bool = False,
+        words: Words = NO_WORDS,
     ) -> None:
         self.world = world
         self.planner = planner
@@ -67,6 +68,8 @@ class Executor:
         self.max_replans = max_replans
         #: Replan with an optimal search (the fewest steps), as the first plan was.
         self.optimal = optimal
+        #: Size words for the blocks in what the run says ("the small red disc").
+        self.words = words
 
     def start(self, task: Task, initial: Plan) -> Run:
         """A run of `initial`, which must be a plan the model validates for `task`."""
@@ -201,7 +204,7 @@ class Run:
             diagnosis = diagnose(
                 task.domain.operator(step[0]), step[1], self.expected, record.predicted,
                 after.state, self.executor.evidence.get(step[0], ()), task.domain.vocabulary,
-                task.objects,
+                task.objects, words=self.executor.words,
             )  # fmt: skip
             self.result.diagnosis = diagnosis
             self._notice(
@@ -341,7 +344,8 @@ class Run:
         if hidden:
             what = f"I cannot see {', '.join(o.replace('_', ' ') for o in hidden)} {when}"
         else:
-            facts = " or ".join(sentence(a, objects, vocab) for a in undecided[:3])
+            words = self.executor.words
+            facts = " or ".join(sentence(a, objects, vocab, words) for a in undecided[:3])
             what = f"I cannot tell from the camera whether {facts} {when}"
         message = f"{what}; I will not act on what I did not observe: clear the camera's view."
         self._notice(Noticed.CANNOT_SEE, message)
@@ -357,8 +361,9 @@ class Run:
         new = [a for a in sorted(seen - expected) if a.predicate in shown]
         if not gone and not new:
             gone, new = sorted(expected - seen), sorted(seen - expected)
-        parts = [sentence(a, objects, vocab) for a in new]
-        parts += [no_longer(sentence(a, objects, vocab)) for a in gone]
+        words = self.executor.words
+        parts = [sentence(a, objects, vocab, words) for a in new]
+        parts += [no_longer(sentence(a, objects, vocab, words)) for a in gone]
         return "; ".join(parts)
 
 

@@ -620,8 +620,9 @@ class Workbench:
         if not result.solved or result.plan is None or task is None:
             raise DemoplanError("there is no plan to execute: set a goal the actions can reach")
         executor = Executor(
-            self.world, self.planner, self._evidence(), say=self.say, optimal=self.optimal
-        )
+            self.world, self.planner, self._evidence(), say=self.say, optimal=self.optimal,
+            words=self.words,
+        )  # fmt: skip
         run = executor.start(task, result.plan)
         self.session.run = run
         self.session.fixes = []  # a new run: the last one's suggestions are gone
@@ -742,16 +743,19 @@ class Workbench:
         run = self.running
         if run is not None:
             steps, task, state, first = run.remaining, run.task, run.expected, run.index + 1
-            self.stop()
+            which = "the steps left are"
         else:
-            result, task = self.session.plan, self.session.task
-            if result is None or result.plan is None or task is None:
+            result, planned = self.session.plan, self.session.task
+            if result is None or result.plan is None or planned is None:
                 raise DemoplanError("there is no plan to refuse a step of: plan first")
-            steps, state, first = list(result.plan.steps), task.problem.init, 1
+            steps, task, state, first = list(result.plan.steps), planned, planned.problem.init, 1
+            which = "the plan's steps are"
         last = first + len(steps) - 1
         if not first <= index <= last:
-            span = f"steps {first} to {last}" if steps else "no steps"
-            raise DemoplanError(f"there is no step {index} to refuse: the plan has {span} left")
+            span = f"{which} {first} to {last}" if steps else "no step is left"
+            raise DemoplanError(f"there is no step {index} to refuse: {span}")
+        if run is not None:
+            self.stop()
         before = state
         for step in steps[: index - first]:
             before = task.ground_action(*step).apply(before)
