@@ -163,7 +163,8 @@ def episode(
         if task.name in RULES:
             blocks = {b.name: b for b in scene.blocks}
             for record in execution.steps:
-                _, (obj, _, onto) = record.step
+                args = record.step[1]
+                obj, onto = args[0], args[-1]  # the roles obj, from, to, in that order
                 if onto in blocks and not RULES[task.name](blocks[obj], blocks[onto]):
                     return f"rule broken: {obj} put on {onto}", (0, 0)
         if all(truth.get(b) == under for b, under in goal.items()):

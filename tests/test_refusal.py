@@ -4,10 +4,12 @@ of several sizes, and nothing in them forbids a disc on a smaller one."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
+from demoplan.diagnosis.diagnose import diagnose_refusal
 from demoplan.errors import DemoplanError
 from demoplan.execution.symbolic import SymbolicWorld
 from demoplan.library import ActionLibrary
@@ -39,9 +41,15 @@ def preconditions(bench: Workbench, name: str) -> set[str]:
 
 def test_two_sizes_shown_make_the_size_not_matter(planner: Planner) -> None:
     bench = taught(planner)
-    # Discs of two sizes were moved and stacked on: no comparison of sizes is kept.
+    # Discs of two sizes were moved and stacked on: no comparison of two terms' sizes is kept
+    # (a term's with itself says nothing, and stays).
     for name in ("stack", "unstack"):
-        assert not {p for p in preconditions(bench, name) if "smaller" in p}, name
+        op = bench.action(name).action.operator(bench.vocabulary)
+        compared = {
+            str(lit) for lit in op.preconditions
+            if lit.atom.predicate == "smaller" and len(set(lit.atom.args)) == 2
+        }  # fmt: skip
+        assert not compared, name
     notes = bench.view("stack").notes
     assert any(n.startswith("the size of ?obj does not matter") for n in notes), notes
     assert any(n.startswith("the size of ?to does not matter") for n in notes), notes
@@ -153,3 +161,62 @@ def test_blocks_of_one_shape_and_several_widths_read_with_a_size_word(planner: P
     # A block keeps its word when the others leave the cell (the workbench knows them).
     bench.arrange({"red_disc": "D"})
     assert bench.describe_state(bench.perceive().state) == "the small red disc is on zone D"
+
+
+def test_a_refusal_checks_the_step_it_was_shown_and_can_be_forgotten(
+    planner: Planner, tmp_path: Path
+) -> None:
+    bench = taught(planner, tmp_path / "library")
+    bench.plan()
+    # A front end names the step it showed: a plan changed since is not refused blindly.
+    with pytest.raises(DemoplanError, match="no longer .* the plan has changed"):
+        bench.refuse(3, ("stack", ("red_disc", "M", "green_disc")))
+    bench.refuse(3, GREEN_ON_RED)
+    assert bench.last_refusal is not None
+    bench.set_goal(HANOI.goal)  # a new request: the last refusal is no longer what is shown
+    assert bench.last_refusal is None
+    forgotten = bench.forget_refusals("stack")
+    assert not bench.action("stack").action.refusals
+    assert not any("still allows" in n for n in forgotten.notes)
+    with pytest.raises(DemoplanError, match="nothing to forget"):
+        bench.forget_refusals("stack")
+    bench.save()
+    # No refused step: the file says nothing of refusals, as before they existed.
+    text = (tmp_path / "library" / "actions" / "stack" / "action.json").read_text()
+    assert "refusals" not in text
+
+
+def test_a_refusal_in_a_library_file_that_names_other_roles_is_refused_on_its_line(
+    planner: Planner, tmp_path: Path
+) -> None:
+    bench = taught(planner, tmp_path / "library")
+    bench.plan()
+    bench.refuse(3)
+    bench.save()
+    path = tmp_path / "library" / "actions" / "stack" / "action.json"
+    data = json.loads(path.read_text())
+    data["refusals"][0]["roles"][2][0] = "onto"
+    path.write_text(json.dumps(data, indent=2))
+    lines = path.read_text().splitlines()
+    item = next(i for i, text in enumerate(lines, 1) if '"refusals"' in text) + 1
+    with pytest.raises(DemoplanError) as refused:
+        ActionLibrary(tmp_path / "library", cell_vocabulary()).get("stack")
+    assert str(refused.value) == (
+        f"{path}:{item}: a refused step has the roles ['obj', 'from', 'onto'], but the action "
+        "has ['obj', 'from', 'to']"
+    )
+
+
+def test_a_refusal_no_condition_explains_says_so(planner: Planner) -> None:
+    bench = taught(planner)
+    op = bench.action("stack").action.operator(bench.vocabulary)
+    demo = bench.action("stack").action.demonstrations[0]
+    args = [demo.role_map[p.name] for p in op.params]
+    # The very state of a lesson: every condition that held then holds.
+    diagnosis = diagnose_refusal(op, args, demo.pre, [demo], bench.vocabulary, dict(demo.objects))
+    assert diagnosis.suggestions == ()
+    assert (
+        diagnosis.lines()[1]
+        .strip()
+        .startswith("No condition that held every time the action was shown or done fails here")
+    )

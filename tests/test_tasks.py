@@ -191,6 +191,16 @@ def test_do_refuse_keeps_the_refusal_and_prints_the_condition_that_forbids_the_s
     err = capsys.readouterr().err.strip()
     assert "there is no step 8 to refuse: the plan's steps are 1 to 7" in err
     assert len(err.splitlines()) == 1
+    with pytest.raises(SystemExit) as refused:
+        main([*args, "--refuse", "3", "--dry-run"])
+    err = capsys.readouterr().err.strip()
+    assert refused.value.code == 2 and len(err.splitlines()) == 1
+    assert "argument --dry-run: not allowed with argument --refuse" in err
+
+    # A step refused by mistake is forgotten.
+    assert main(["actions", "forget-refusals", "stack", "--library", str(library)]) == 0
+    assert "stack: forgot 1 refused step(s)" in capsys.readouterr().out
+    assert not ActionLibrary(library, cell_vocabulary()).get("stack").action.refusals
 
 
 def test_an_arrangement_that_stacks_in_a_loop_or_on_nothing_is_refused() -> None:

@@ -116,6 +116,10 @@ def build_parser() -> argparse.ArgumentParser:
     undo.add_argument("name")
     redo = what.add_parser("redo", help="redo the change last undone")
     redo.add_argument("name")
+    forget = what.add_parser(
+        "forget-refusals", help="forget the steps of an action refused with `do --refuse`"
+    )
+    forget.add_argument("name")
     export = what.add_parser("export", help="write every action as one PDDL domain")
     export.add_argument("-o", "--output", required=True, metavar="DOMAIN.pddl")
     remove = what.add_parser("remove", help="delete an action from the library")
@@ -124,6 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
         (show, _command("person", "cmd_actions_show")),
         (edit, _command("person", "cmd_actions_edit")),
         (undo, _command("person", "cmd_actions_undo")),
+        (forget, _command("person", "cmd_actions_forget_refusals")),
         (redo, _command("person", "cmd_actions_redo")),
         (export, _command("person", "cmd_actions_export")),
         (remove, _command("person", "cmd_actions_remove")),
@@ -137,8 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
     do.add_argument(
         "goal", help="e.g. 'the red block is on zone A and the blue block is on zone D'"
     )
-    do.add_argument("--dry-run", action="store_true", help="plan and show the plan only")
-    do.add_argument(
+    only_plan = do.add_mutually_exclusive_group()
+    only_plan.add_argument("--dry-run", action="store_true", help="plan and show the plan only")
+    only_plan.add_argument(
         "--refuse", type=int, metavar="STEP",
         help="plan, and say step STEP of the plan is not allowed: nothing is executed; the "
         "refusal is kept with its action, and the conditions that would forbid the step are "

@@ -185,6 +185,10 @@ def cmd_actions_redo(args: argparse.Namespace) -> int:
     return _history(args, "redo")
 
 
+def cmd_actions_forget_refusals(args: argparse.Namespace) -> int:
+    return _history(args, "forget_refusals")
+
+
 def _history(args: argparse.Namespace, operation: str) -> int:
     def run(planner: Planner) -> int:
         bench = Workbench(_symbolic(args), planner, library_of(args))

@@ -71,9 +71,9 @@ class Diagnosis:
             out = [f"{self.step} is not allowed, you said; the model allows it."]
             if not self.suggestions:
                 out.append(
-                    "  Every condition that held when the action was shown holds here too: "
-                    "demonstrate the action where it is allowed in a way this step is not, or "
-                    "add the condition yourself."
+                    "  No condition that held every time the action was shown or done fails "
+                    "here, so none can be proposed: add the condition that forbids this step "
+                    "to the action yourself."
                 )
         elif self.failed:
             out = [f"{self.step} failed:"]
@@ -106,12 +106,7 @@ def diagnose(
     `objects` maps every object of the scene (and the operator's constants) to its type;
     `words` describe some of them in the sentences ("small")."""
     binding = {p.variable: a for p, a in zip(op.params, args, strict=True)}
-    terms = {c: objects[c] for c in op.constants() if c in objects}
-    terms.update(op.param_types())
-    successes = [d for d in demos if d.succeeded]
-    table = evidence(
-        candidate_atoms(vocabulary, terms), successes, [d.binding(op) for d in successes]
-    )
+    terms, table = _evidence_table(op, demos, vocabulary, objects)
     step = f"({' '.join((op.name, *args))})"
     missed = sorted(predicted - observed)
     surprising = sorted(observed - predicted)
@@ -152,12 +147,7 @@ def diagnose_refusal(
     conditions that held every time the action was shown or done, but not here, each a
     suggestion. Nothing was observed, so every object of the step is equally to blame."""
     binding = {p.variable: a for p, a in zip(op.params, args, strict=True)}
-    terms = {c: objects[c] for c in op.constants() if c in objects}
-    terms.update(op.param_types())
-    successes = [d for d in demos if d.succeeded]
-    table = evidence(
-        candidate_atoms(vocabulary, terms), successes, [d.binding(op) for d in successes]
-    )
+    terms, table = _evidence_table(op, demos, vocabulary, objects)
     blame = dict.fromkeys(args, 1.0)
     suggestions = _missing_preconditions(
         op, table, binding, pre, terms, vocabulary, blame, negative
@@ -171,6 +161,23 @@ def diagnose_refusal(
         suggestions=tuple(suggestions),
         refused=True,
     )
+
+
+def _evidence_table(
+    op: Operator,
+    demos: Sequence[Demonstration],
+    vocabulary: Vocabulary,
+    objects: Mapping[str, str],
+) -> tuple[dict[str, str], dict[Atom, AtomEvidence]]:
+    """The operator's terms (its constants and parameters, with their types) and what the
+    successful demonstrations and steps say of every literal over them."""
+    terms = {c: objects[c] for c in op.constants() if c in objects}
+    terms.update(op.param_types())
+    successes = [d for d in demos if d.succeeded]
+    table = evidence(
+        candidate_atoms(vocabulary, terms), successes, [d.binding(op) for d in successes]
+    )
+    return terms, table
 
 
 #: Attributes that change what the physics does with an object (what can stand on it): of

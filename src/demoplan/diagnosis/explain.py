@@ -13,7 +13,14 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 from demoplan.induction.edits import Edit, Lift, RemovePrecondition
-from demoplan.world.language import literal_sentence, phrase, quote_list, sentence
+from demoplan.world.language import (
+    NO_WORDS,
+    Words,
+    literal_sentence,
+    phrase,
+    quote_list,
+    sentence,
+)
 from demoplan.world.model import Atom, Literal, is_variable
 from demoplan.world.task import Operator, Task
 
@@ -106,12 +113,16 @@ class Explanation:
 
 
 def explain(
-    task: Task, roles: Mapping[str, str] | None = None, max_reasons: int = 4
+    task: Task,
+    roles: Mapping[str, str] | None = None,
+    max_reasons: int = 4,
+    words: Words = NO_WORDS,
 ) -> Explanation:
     """Explain a task that has no plan (or none the planner found).
 
     `roles` maps a constant an operator is fixed to onto the role it played in the
-    demonstrations, so a suggested generalisation names the parameter after it."""
+    demonstrations, so a suggested generalisation names the parameter after it; `words`
+    describe some objects in the sentences ("small")."""
     reach = relaxed_reachability(task)
     problems = []
     for goal in task.problem.goal:
@@ -120,15 +131,15 @@ def explain(
         problems.append(
             GoalProblem(
                 goal,
-                literal_sentence(goal, task.objects, task.domain.vocabulary),
-                tuple(_reasons(task, goal, reach, roles or {})[:max_reasons]),
+                literal_sentence(goal, task.objects, task.domain.vocabulary, words),
+                tuple(_reasons(task, goal, reach, roles or {}, words)[:max_reasons]),
             )
         )
     return Explanation(tuple(problems), interference=not problems)
 
 
 def _reasons(
-    task: Task, goal: Literal, reach: Reachability, roles: Mapping[str, str]
+    task: Task, goal: Literal, reach: Reachability, roles: Mapping[str, str], words: Words
 ) -> list[Reason]:
     vocab = task.domain.vocabulary
     objects = task.objects
@@ -145,15 +156,15 @@ def _reasons(
     for op in makers:
         bindings = _bindings_achieving(op, goal.atom, effect_kind, task)
         if not bindings:
-            reasons.append(_constant_mismatch(op, goal.atom, effect_kind, task, roles))
+            reasons.append(_constant_mismatch(op, goal.atom, effect_kind, task, roles, words))
             continue
         failed = _failed_preconditions(op, bindings, reach)
         if not failed:
             continue
         for lifted, examples in failed.items():
             terms = {**objects, **op.param_types()}
-            need = literal_sentence(lifted, terms, vocab)
-            facts = [literal_sentence(g.negate(), objects, vocab) for g in examples[:2]]
+            need = literal_sentence(lifted, terms, vocab, words)
+            facts = [literal_sentence(g.negate(), objects, vocab, words) for g in examples[:2]]
             suggestion: Edit | None = RemovePrecondition(lifted)
             reasons.append(
                 Reason(f"{op.name} needs '{need}'; {' and '.join(facts)}", suggestion, op.name)
@@ -223,13 +234,18 @@ def _failed_preconditions(
 
 
 def _constant_mismatch(
-    op: Operator, goal: Atom, effect_kind: str, task: Task, roles: Mapping[str, str]
+    op: Operator,
+    goal: Atom,
+    effect_kind: str,
+    task: Task,
+    roles: Mapping[str, str],
+    words: Words,
 ) -> Reason:
     vocab = task.domain.vocabulary
     objects = task.objects
     terms = {**objects, **op.param_types()}
     made = sorted(a for a in getattr(op, effect_kind) if a.predicate == goal.predicate)
-    sentences = [sentence(a, terms, vocab) for a in made]
+    sentences = [sentence(a, terms, vocab, words) for a in made]
     clashing = sorted(
         {
             t
@@ -248,7 +264,8 @@ def _constant_mismatch(
     type_ = objects.get(constant, "object")
     name = roles.get(constant) or _param_name(op, type_)
     return Reason(
-        f"{text}: it was taught with {phrase(constant, objects, vocab)} and is fixed to it; "
+        f"{text}: it was taught with {phrase(constant, objects, vocab, words)} and is fixed to "
+        "it; "
         f"generalise it to any {type_}",
         Lift(constant, name, type_),
         op.name,

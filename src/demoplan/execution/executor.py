@@ -86,7 +86,7 @@ class Executor:
         if initial is None:
             found = plan(task, self.planner, optimal=self.optimal)
             if not found.solved or found.plan is None:
-                return Execution(Outcome.NO_PLAN, explanation=explain(task))
+                return Execution(Outcome.NO_PLAN, explanation=explain(task, words=self.words))
             initial = found.plan
         current = self.start(task, initial)
         while not current.done:
@@ -309,7 +309,7 @@ class Run:
         result.replans += 1
         found = plan(self.task, self.executor.planner, optimal=self.executor.optimal)
         if not found.solved or found.plan is None:
-            result.explanation = explain(self.task)
+            result.explanation = explain(self.task, words=self.executor.words)
             self._finish(Outcome.NO_PLAN, self.expected)
             return False
         self.steps = list(found.plan.steps)

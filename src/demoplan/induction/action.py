@@ -156,7 +156,8 @@ class TaughtAction:
         constants = {c: objects.get(c, learned.constants.get(c, "")) for c in op.constants()}
         notes = list(learned.notes)
         for refused in self.refusals:
-            args = [refused.role_map[p.name] for p in op.params]
+            binding = refused.binding(op)  # refuses roles that are not the action's
+            args = [binding[p.variable] for p in op.params]
             if op.ground(args).applicable(refused.pre):
                 notes.append(
                     f"({op.name} {' '.join(args)}) was refused by the person, but the action "
@@ -234,6 +235,9 @@ class TaughtAction:
     def with_refusal(self, step: Demonstration) -> TaughtAction:
         return replace(self, refusals=(*self.refusals, step))
 
+    def without_refusals(self) -> TaughtAction:
+        return replace(self, refusals=())
+
     def execution(
         self,
         args: Sequence[str],
@@ -276,7 +280,7 @@ class TaughtAction:
             post,
             succeeded=succeeded,
             manipulated=self.demonstrations[0].manipulated,
-            source=f"({op.name} {' '.join(args)}) {how}",
+            source=how,  # the label names the step: "(stack a M b) (refused by the person)"
         )
 
     def role_form(self, lit: Literal) -> Literal:

@@ -251,12 +251,22 @@ def _generalise_attributes(
             if len(shown) < 2 and differ is None:
                 continue
             names = set(values.get(family, ())) | set(compared)
+            # A comparison of a term with itself ("not smaller than itself") says nothing.
             dropped = {
-                lit for lit in preconditions if lit.atom.predicate in names and var in lit.atom.args
+                lit
+                for lit in preconditions
+                if lit.atom.predicate in names
+                and var in lit.atom.args
+                and len(set(lit.atom.args)) == len(lit.atom.args)
             }
             preconditions -= dropped
             what = " and ".join(shown) if len(shown) >= 2 else differ
-            notes.append(f"the {family} of {var} does not matter: the demonstrations showed {what}")
+            note = f"the {family} of {var} does not matter: the demonstrations showed {what}"
+            compared_away = sorted(str(lit) for lit in dropped if lit.atom.predicate in compared)
+            if compared_away:
+                # Comparisons may be the rule itself: say which, for a person to add back.
+                note += f"; dropped: {', '.join(compared_away)}"
+            notes.append(note)
     return notes
 
 

@@ -201,6 +201,15 @@ class ActionLibrary:
         demos = each("demonstrations", demonstration)
         executions = each("executions", demonstration)
         refusals = each("refusals", demonstration)
+        roles = [r for r, _ in demos[0].roles] if demos else []
+        for index, refused in enumerate(refusals):
+            if [r for r, _ in refused.roles] != roles:
+                raise InputError(
+                    path,
+                    line_of(text, ["refusals", index]),
+                    f"a refused step has the roles {[r for r, _ in refused.roles]}, but the "
+                    f"action has {roles}",
+                )
         changes = each("changes", change_from_json)
         undone = each("undone", change_from_json)
         try:
@@ -356,10 +365,12 @@ class ActionLibrary:
             "generalised": sorted(action.generalised),
             "demonstrations": demos,
             "executions": [d.to_json() for d in action.executions],
-            "refusals": [d.to_json() for d in action.refusals],
             "changes": [change_to_json(c) for c in action.changes],
             "undone": [change_to_json(c) for c in action.undone],
             "skill": asdict(saved.skill) if saved.skill else None,
+            # Written only when there are any: a library without refused steps stays readable
+            # by versions that do not know them.
+            **({"refusals": [d.to_json() for d in action.refusals]} if action.refusals else {}),
         }
 
     @staticmethod

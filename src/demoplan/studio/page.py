@@ -715,6 +715,7 @@ class StudioPage:
                 out["outcome"] = result.outcome.value
                 if result.plan is not None:
                     out["steps"] = [bench.step_sentence(task, s) for s in result.plan.steps]
+                    out["planned"] = list(result.plan.steps)
             explanation = bench.session.explanation
             if explanation is not None:
                 out["why"] = explanation.lines()
@@ -732,12 +733,14 @@ class StudioPage:
                 if shown["solved"]:
                     ui.label(f"Plan: {len(shown['steps'])} step(s), validated against the model")
                     with ui.element("ol").classes("step-list list-decimal pl-6"):
-                        for index, step in enumerate(shown["steps"], 1):
+                        steps = zip(shown["steps"], shown["planned"], strict=True)
+                        for index, (said, step) in enumerate(steps, 1):
                             with ui.element("li"), ui.row().classes("items-center gap-1 no-wrap"):
-                                ui.label(step)
+                                ui.label(said)
                                 # The person knows a rule the model does not: this step breaks it.
                                 ui.button(
-                                    "not allowed", on_click=lambda i=index: self._refuse(i)
+                                    "not allowed",
+                                    on_click=lambda i=index, s=step: self._refuse(i, s),
                                 ).props(
                                     f"dense flat no-caps size=sm color=red id=refuse-{index}"
                                 ).classes("shrink-0")
@@ -747,13 +750,24 @@ class StudioPage:
                 ui.label(line).classes("text-sm")
             self._fix_buttons(shown["fixes"])
 
-    def _refuse(self, index: int) -> None:
-        async def refuse() -> None:
-            await self.session.call(lambda bench: bench.refuse(index), "noting the refusal")
+    def _refuse(self, index: int, step: Any) -> None:
+        # A run under way stops at the next step (the refusal waits for it): the robot does not
+        # go on with a plan the person objects to. The step is refused as the plan shows it.
+        if self.session.busy == "executing":
+            self.session.stop_requested.set()
+
+        def refuse(bench: Workbench) -> None:
+            bench.refuse(index, step)
+            if bench.library is not None:
+                bench.save()
+
+        async def refused() -> None:
+            await self.session.call(refuse, "noting the refusal")
             await self._show_actions()
             await self._show_plan()
+            await self._show_run()
 
-        self._spawn(refuse())
+        self._spawn(refused())
 
     def _fix_buttons(self, fixes: Sequence[Fix]) -> None:
         for fix in fixes:

@@ -170,7 +170,7 @@ class Workbench:
         """Set the cell up as the scene says, and look at it."""
         self.world.arrange(scene)
         self._blocks.update({b.name: b for b in scene.blocks})
-        self.session.plan = self.session.run = None
+        self.session.plan = self.session.run = self.session.refusal = None
         blocks = ", ".join(b.name.replace("_", " ") for b in scene.blocks) or "no blocks"
         zones = ", ".join(z.name for z in scene.zones)
         self.emit(EventKind.SCENE_LOADED, f"the cell: zones {zones}; {blocks}")
@@ -514,7 +514,7 @@ class Workbench:
         for lit in literals:
             self.vocabulary.check_atom(lit.atom, objects, "the goal")
         self.session.goal = literals
-        self.session.plan = None
+        self.session.plan = self.session.refusal = None
         text = self.goal_text()
         self.emit(EventKind.GOAL_SET, f"goal: {text}", goal=[str(g) for g in literals])
         return literals
@@ -578,8 +578,9 @@ class Workbench:
             for saved in self.actions.values()
             for role, obj in saved.action.fixed_objects().items()
         }
-        explanation = explain(task, roles=roles)
+        explanation = explain(task, roles=roles, words=self.words)
         self.session.explanation = explanation
+        self.session.refusal = None
         self.session.fixes = [
             fix
             for action, edit, reason in explanation.fixes()
@@ -732,8 +733,9 @@ class Workbench:
     def _evidence(self) -> dict[str, tuple[Any, ...]]:
         return {name: saved.action.evidence for name, saved in self.actions.items()}
 
-    def refuse(self, index: int) -> Diagnosis:
-        """The person says step `index` (from 1) of the plan is not allowed.
+    def refuse(self, index: int, shown: Step | None = None) -> Diagnosis:
+        """The person says step `index` (from 1) of the plan is not allowed; `shown` is the
+        step as the front end showed it, refused if the plan has changed since.
 
         A run under way stops first (the arm is at rest between steps); its steps count on from
         those done. The step is kept with its action as a refused transition from the state the
@@ -754,6 +756,11 @@ class Workbench:
         if not first <= index <= last:
             span = f"{which} {first} to {last}" if steps else "no step is left"
             raise DemoplanError(f"there is no step {index} to refuse: {span}")
+        if shown is not None and tuple(steps[index - first]) != tuple(shown):
+            raise DemoplanError(
+                f"step {index} is no longer ({' '.join((shown[0], *shown[1]))}): the plan has "
+                "changed since it was shown; look at it again"
+            )
         if run is not None:
             self.stop()
         before = state
@@ -787,6 +794,16 @@ class Workbench:
             fixes=[f.text for f in self.session.fixes],
         )
         return diagnosis
+
+    def forget_refusals(self, name: str) -> ActionView:
+        """Forget the steps of an action the person refused (one refused by mistake, say)."""
+        saved = self.action(name)
+        refused = len(saved.action.refusals)
+        if not refused:
+            raise ModelError(f"no step of {saved.name} was refused: nothing to forget")
+        return self._changed(
+            saved, saved.action.without_refusals(), f"forgot {refused} refused step(s)"
+        )
 
     # -- fixes ------------------------------------------------------------------------------
 
@@ -862,8 +879,9 @@ class Workbench:
 
     @property
     def words(self) -> Words:
-        """Size words for the blocks of the session's scenes ("the small red disc"): by every
-        block set out so far, so a block keeps its word when the others leave the cell."""
+        """Size words for the blocks of the session's scenes ("the small red disc"), among
+        every block set out so far: a block keeps its word when the others leave the cell
+        (it changes only when a smaller or a bigger block of its shape comes in)."""
         return size_words(self._blocks.values())
 
     def _phrase(self, term: str) -> str:
