@@ -336,11 +336,12 @@ def markdown(args: argparse.Namespace, figures: dict[str, TaskFigures]) -> str:
         f"- Command: `python benchmarks/tasks.py --layouts {args.layouts} --seed {args.seed}`",
         f"- Machine: {platform.platform()}; {cpu()}; Python {platform.python_version()}",
         "",
-        "| task | actions taught | demonstrations | suggestions accepted | teaching wall s | "
+        "| task | actions taught | demonstrations | suggestions accepted | plan steps refused | "
+        "teaching wall s | "
         "layouts | success | executed plan = fewest steps the actions allow | executed / fewest "
         "(mean) | fewest with the actions / fewest with any move (mean) | wall s per layout "
         "(median) | verdict |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for name, f in figures.items():
         total = sum(f.outcomes.values())
@@ -350,7 +351,8 @@ def markdown(args: argparse.Namespace, figures: dict[str, TaskFigures]) -> str:
         reach = statistics.mean(o / b for _, o, b in f.lengths if b > 0) if f.lengths else 0.0
         lines.append(
             f"| {name}: {f.record.task.title} | {', '.join(actions)} | "
-            f"{f.record.demonstrations} | {len(f.record.accepted)} | {f.teach_wall:.1f} | {total} | "
+            f"{f.record.demonstrations} | {len(f.record.accepted)} | {len(f.record.refused)} | "
+            f"{f.teach_wall:.1f} | {total} | "
             f"{f.outcomes['success'] / max(1, total):.0%} ({f.outcomes['success']}/{total}) | "
             f"{shortest}/{len(f.lengths)} | {ratio:.2f} | {reach:.2f} | "
             f"{statistics.median(f.walls) if f.walls else 0:.1f} | "
