@@ -143,6 +143,7 @@ class TaskStudy:
                 bench.refuse(broken)
                 record.refused.append(record.plan[broken - 1])
                 if not self._accept_one(record):
+                    record.detail = f"step {broken} breaks the task's rule, and no fix is left"
                     break
                 continue
             execution = bench.execute()
