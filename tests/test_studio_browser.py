@@ -240,6 +240,28 @@ def test_a_block_moved_by_hand_during_a_run_makes_the_robot_replan(taught_page: 
     shot(page, "hand-replanned")
 
 
+def test_a_step_refused_while_the_plan_runs_stops_the_run(taught_page: Page) -> None:
+    page = taught_page
+    arrange(page, red="D", blue="A")
+    expect(page.locator("#seen")).to_have_text(
+        "the blue block is on zone A; the red block is on zone D", timeout=30_000
+    )
+    plan(page, ("red", "A"), ("blue", "D"))
+    expect(page.locator("#plan")).to_contain_text("Plan: 3 step(s)", timeout=30_000)
+    last = page.locator("#plan li").nth(2)
+    page.get_by_role("tab", name="Run").click()
+    page.get_by_role("button", name="Run", exact=True).click()
+    expect(page.locator("#progress")).to_contain_text("step 1 of 3", timeout=LONG)
+    page.get_by_role("tab", name="Ask").click()
+    last.get_by_role("button", name="not allowed").click()
+    # The robot stops at the next step instead of going on with a plan the person objects to.
+    expect(page.locator("#plan")).to_contain_text("is not allowed, you said", timeout=LONG)
+    shot(page, "refused-while-running")
+    page.get_by_role("tab", name="Run").click()
+    expect(page.locator("#run")).to_contain_text("Run finished: stopped")
+    expect(page.locator("#run")).not_to_contain_text("the goal is reached")
+
+
 def test_reloading_and_a_second_tab_show_the_same_session(
     taught_page: Page, browser: Browser, taught: Studio
 ) -> None:
