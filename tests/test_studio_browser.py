@@ -260,6 +260,11 @@ def test_a_step_refused_while_the_plan_runs_stops_the_run(taught_page: Page) -> 
     page.get_by_role("tab", name="Run").click()
     expect(page.locator("#run")).to_contain_text("Run finished: stopped")
     expect(page.locator("#run")).not_to_contain_text("the goal is reached")
+    # The cell as the tests after this one find it: the swap done.
+    arrange(page, red="A", blue="D")
+    expect(page.locator("#seen")).to_have_text(
+        "the blue block is on zone D; the red block is on zone A", timeout=30_000
+    )
 
 
 def test_reloading_and_a_second_tab_show_the_same_session(
@@ -268,11 +273,13 @@ def test_reloading_and_a_second_tab_show_the_same_session(
     page = taught_page
     plan(page, ("red", "M"))
     expect(page.locator("#plan")).to_contain_text("Plan: 1 step(s)", timeout=30_000)
-    step = page.locator("#plan li").inner_text()
+    said = "#plan li .step-text"  # the step's sentence, beside its "not allowed" button
+    step = page.locator(said).inner_text()
+    assert step.startswith("moveObject the red block")
     page.reload()
     expect(page.locator("#action-card")).to_contain_text("zone ?to is empty", timeout=30_000)
     page.get_by_role("tab", name="Ask").click()
-    expect(page.locator("#plan li")).to_have_text(step, timeout=30_000)
+    expect(page.locator(said)).to_have_text(step, timeout=30_000)
     other = browser.new_page()
     other.goto(taught.url)
     expect(other.locator("#action-card")).to_contain_text("zone ?to is empty", timeout=30_000)

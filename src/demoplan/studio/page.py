@@ -736,7 +736,7 @@ class StudioPage:
                         steps = zip(shown["steps"], shown["planned"], strict=True)
                         for index, (said, step) in enumerate(steps, 1):
                             with ui.element("li"), ui.row().classes("items-center gap-1 no-wrap"):
-                                ui.label(said)
+                                ui.label(said).classes("step-text")
                                 # The person knows a rule the model does not: this step breaks it.
                                 ui.button(
                                     "not allowed",
