@@ -217,14 +217,19 @@ def test_a_new_user_does_the_papers_four_scenarios(page: Page) -> None:
     shot(page, "4-swapped")
 
 
-def test_a_block_moved_by_hand_during_a_run_makes_the_robot_replan(taught_page: Page) -> None:
-    page = taught_page
+def plan_the_swap(page: Page) -> None:
+    """Blue on A, red on D, set out with the menus; the swap planned in 3 steps."""
     arrange(page, red="D", blue="A")
     expect(page.locator("#seen")).to_have_text(
         "the blue block is on zone A; the red block is on zone D", timeout=30_000
     )
     plan(page, ("red", "A"), ("blue", "D"))
     expect(page.locator("#plan")).to_contain_text("Plan: 3 step(s)", timeout=30_000)
+
+
+def test_a_block_moved_by_hand_during_a_run_makes_the_robot_replan(taught_page: Page) -> None:
+    page = taught_page
+    plan_the_swap(page)
     page.get_by_role("tab", name="Run").click()
     page.get_by_role("button", name="Step").click()
     expect(page.locator("#progress")).to_contain_text("step 1 of 3 done", timeout=LONG)
@@ -242,12 +247,7 @@ def test_a_block_moved_by_hand_during_a_run_makes_the_robot_replan(taught_page: 
 
 def test_a_step_refused_while_the_plan_runs_stops_the_run(taught_page: Page) -> None:
     page = taught_page
-    arrange(page, red="D", blue="A")
-    expect(page.locator("#seen")).to_have_text(
-        "the blue block is on zone A; the red block is on zone D", timeout=30_000
-    )
-    plan(page, ("red", "A"), ("blue", "D"))
-    expect(page.locator("#plan")).to_contain_text("Plan: 3 step(s)", timeout=30_000)
+    plan_the_swap(page)
     last = page.locator("#plan li").nth(2)
     page.get_by_role("tab", name="Run").click()
     page.get_by_role("button", name="Run", exact=True).click()

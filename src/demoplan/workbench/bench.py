@@ -140,7 +140,9 @@ class Workbench:
         self.session = _Session()
         #: Every block of the scenes set out so far, by name: a block taken out of the cell and
         #: put back keeps its shape and size.
-        self._blocks: dict[str, Block] = {b.name: b for b in world.scene.blocks}
+        self._blocks: dict[str, Block] = {}
+        self._words: Words = {}
+        self._remember(world.scene.blocks)
         if library is not None:
             contents = library.load()
             self.actions = dict(contents.actions)
@@ -169,7 +171,7 @@ class Workbench:
     def load_scene(self, scene: Scene) -> Percept:
         """Set the cell up as the scene says, and look at it."""
         self.world.arrange(scene)
-        self._blocks.update({b.name: b for b in scene.blocks})
+        self._remember(scene.blocks)
         self.session.plan = self.session.run = self.session.refusal = None
         blocks = ", ".join(b.name.replace("_", " ") for b in scene.blocks) or "no blocks"
         zones = ", ".join(z.name for z in scene.zones)
@@ -882,7 +884,11 @@ class Workbench:
         """Size words for the blocks of the session's scenes ("the small red disc"), among
         every block set out so far: a block keeps its word when the others leave the cell
         (it changes only when a smaller or a bigger block of its shape comes in)."""
-        return size_words(self._blocks.values())
+        return self._words
+
+    def _remember(self, blocks: Sequence[Block]) -> None:
+        self._blocks.update({b.name: b for b in blocks})
+        self._words = size_words(self._blocks.values())
 
     def _phrase(self, term: str) -> str:
         return phrase(term, scene_objects(self.scene), self.vocabulary, self.words)
